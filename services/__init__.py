@@ -1,0 +1,1 @@
+"""adavlg services: the server side of the v1 contract."""

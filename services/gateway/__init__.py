@@ -1,0 +1,1 @@
+"""Gateway: FastAPI HTTP API and its gRPC twin (GraspService), orchestrating the backends."""

@@ -1,0 +1,140 @@
+"""FastAPI gateway: HTTP API, readiness over every backend, metrics, and the gRPC twin.
+
+The gRPC ``GraspService`` server runs in the same event loop, started and stopped by the
+lifespan, so one process serves HTTP 8080 and gRPC 50050 from the same orchestration code.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+from grpc_health.v1 import health
+from prometheus_client import make_asgi_app
+from starlette.types import Receive, Scope, Send
+
+from adavlg.v1 import grasp_pb2_grpc, mapper_pb2
+from services.gateway import schemas
+from services.gateway.backends import Backends
+from services.gateway.grpc_api import GraspServicer
+from services.gateway.orchestrator import GraspPlanner
+from services.gateway.problems import (
+    PROBLEM_RESPONSES,
+    RequestContextMiddleware,
+    install_problem_handlers,
+    problem_response,
+)
+from services.runtime.config import env_bool, env_float, env_int, listen_port
+from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
+from services.runtime.logs import get_logger
+from services.runtime.server import ServiceDefinition, create_server, set_health
+
+_log = get_logger("adavlg.gateway")
+
+
+def _metadata() -> tuple[tuple[str, str], ...]:
+    return ((REQUEST_ID_KEY, current_request_id()),)
+
+
+class GatewayApp(FastAPI):
+    """FastAPI with the request-context layer outside everything, the body limit included.
+
+    FastAPI mounts its body limit outside user middleware, so a 413 would bypass request ids
+    and problem+json; wrapping ``__call__`` puts our layer first.
+    """
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        await RequestContextMiddleware(super().__call__)(scope, receive, send)
+
+
+def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = None,
+               grpc_port: int | None = None) -> FastAPI:
+    max_body = env_int("ADAVLG_GATEWAY_MAX_BODY_BYTES", 64 * 1024 * 1024)
+    backend_timeout_s = env_float("ADAVLG_BACKEND_TIMEOUT_S", 10.0)
+    serve_grpc = env_bool("ADAVLG_GATEWAY_SERVE_GRPC", True) if serve_grpc is None else serve_grpc
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        app.state.backends = backends or Backends.from_env()
+        app.state.backends.open()
+        app.state.planner = GraspPlanner(app.state.backends)
+        grpc_server = None
+        if serve_grpc:
+            defn = ServiceDefinition("gateway", GraspServicer(app.state.planner),
+                                     grasp_pb2_grpc.add_GraspServiceServicer_to_server)
+            port = listen_port("gateway") if grpc_port is None else grpc_port
+            grpc_server, grpc_health, bound = create_server(defn, port)
+            await grpc_server.start()
+            await set_health(grpc_health, [defn.full_name], serving=True)
+            app.state.grpc_health = grpc_health
+            app.state.grpc_port = bound
+            _log.info("grpc listening", port=bound)
+        try:
+            yield
+        finally:
+            if grpc_server is not None:
+                health_servicer: health.aio.HealthServicer = app.state.grpc_health
+                await health_servicer.enter_graceful_shutdown()
+                await grpc_server.stop(grace=2.0)
+            await app.state.backends.close()
+
+    app = GatewayApp(
+        title="adavlg gateway",
+        version="1.0.0",
+        summary="Adaptive vision-language grasping: executable grasps for any hand.",
+        lifespan=lifespan,
+        max_body_size=max_body,
+    )
+    install_problem_handlers(app)
+    app.mount("/metrics", make_asgi_app())
+
+    @app.get("/healthz", tags=["ops"])
+    async def healthz() -> dict[str, str]:
+        """Liveness: the gateway process answers."""
+        return {"status": "ok"}
+
+    @app.get("/readyz", tags=["ops"], responses={503: PROBLEM_RESPONSES[503]})
+    async def readyz(request: Request) -> JSONResponse:
+        """Readiness: every backend reports SERVING; 503 names the ones that do not."""
+        statuses = await request.app.state.backends.health(timeout_s=1.0)
+        down = sorted(name for name, status in statuses.items() if status != "SERVING")
+        if down:
+            return problem_response(503, f"backends not serving: {', '.join(down)}",
+                                    instance="/readyz", down=down, backends=statuses)
+        return JSONResponse({"status": "ready", "backends": statuses})
+
+    @app.get("/v1/hands", tags=["hands"], responses={503: PROBLEM_RESPONSES[503]})
+    async def list_hands(request: Request) -> list[schemas.HandOut]:
+        """Every hand the mapper serves (built-in and user-registered)."""
+        resp = await request.app.state.backends.mapper.ListHands(
+            mapper_pb2.ListHandsRequest(), timeout=backend_timeout_s, metadata=_metadata())
+        return [schemas.HandOut.from_proto(h) for h in resp.hands]
+
+    @app.get("/v1/hands/{name}", tags=["hands"],
+             responses={404: PROBLEM_RESPONSES[404], 503: PROBLEM_RESPONSES[503]})
+    async def get_hand(name: str, request: Request) -> schemas.HandDetailOut:
+        """One hand: its joints, grasp types, URDF and spec."""
+        resp = await request.app.state.backends.mapper.GetHand(
+            mapper_pb2.GetHandRequest(name=name), timeout=backend_timeout_s, metadata=_metadata())
+        return schemas.HandDetailOut.from_get_hand(resp)
+
+    @app.get("/v1/grasp-types", tags=["hands"], responses={503: PROBLEM_RESPONSES[503]})
+    async def grasp_types(request: Request) -> list[schemas.GraspTypeUsage]:
+        """Every grasp type (Feix taxonomy) and the hands that implement it."""
+        resp = await request.app.state.backends.mapper.ListHands(
+            mapper_pb2.ListHandsRequest(), timeout=backend_timeout_s, metadata=_metadata())
+        return schemas.grasp_type_usage(resp.hands)
+
+    @app.post("/v1/grasps", tags=["grasps"],
+              responses={code: PROBLEM_RESPONSES[code] for code in (404, 413, 422, 501, 503, 504)})
+    async def plan_grasps(body: schemas.PlanGraspIn, request: Request) -> schemas.PlanGraspOut:
+        """Plan ranked, executable grasps for a hand (mode ``interface`` in this release)."""
+        response = await request.app.state.planner.plan(body.to_proto())
+        return schemas.PlanGraspOut.from_proto(response)
+
+    return app
+
+
+

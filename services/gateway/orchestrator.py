@@ -1,0 +1,112 @@
+"""Composition of the priors and the base policy per mode (paper eq. prior_tau_composition).
+
+Shared by the HTTP API and the gRPC ``GraspService``: both build a ``PlanGraspRequest`` and call
+``GraspPlanner.plan``. Every backend call carries the request id and the remaining deadline.
+"""
+
+from __future__ import annotations
+
+import time
+
+import grpc
+
+from adavlg.codecs import from_ndarray
+from adavlg.v1 import grasp_pb2, mapper_pb2, scorer_pb2, types_pb2
+from services.gateway.backends import Backends
+from services.runtime.config import env_float
+from services.runtime.errors import InvalidArgumentError, UnimplementedError
+from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
+
+_MODE_LATER = {
+    grasp_pb2.GRASP_MODE_CLUTTERED: "mode 'cluttered' needs the spatial prior (perception), "
+                                    "which lands with issue 4",
+    grasp_pb2.GRASP_MODE_FUNCTIONAL: "mode 'functional' needs the cognitive prior (reasoner and "
+                                     "grounding), which lands in a later issue",
+}
+
+
+class Deadline:
+    """A request's time budget, split across stages."""
+
+    def __init__(self, budget_s: float) -> None:
+        self._end = time.monotonic() + budget_s
+
+    def remaining(self, floor_s: float = 0.05) -> float:
+        return max(self._end - time.monotonic(), floor_s)
+
+
+class GraspPlanner:
+    def __init__(self, backends: Backends) -> None:
+        self.backends = backends
+        self.budget_s = env_float("ADAVLG_GATEWAY_TIMEOUT_S", 30.0)
+        self.scorer_budget_s = env_float("ADAVLG_SCORER_TIMEOUT_S", 10.0)
+
+    @staticmethod
+    def metadata() -> tuple[tuple[str, str], ...]:
+        return ((REQUEST_ID_KEY, current_request_id()),)
+
+    async def plan(self, request: grasp_pb2.PlanGraspRequest) -> grasp_pb2.PlanGraspResponse:
+        started = time.perf_counter()
+        deadline = Deadline(self.budget_s)
+        if not request.hand:
+            raise InvalidArgumentError.single("hand", "required (see GET /v1/hands)")
+        mode = request.mode or grasp_pb2.GRASP_MODE_INTERFACE
+        if mode in _MODE_LATER:
+            raise UnimplementedError(_MODE_LATER[mode])
+        if mode != grasp_pb2.GRASP_MODE_INTERFACE:
+            raise InvalidArgumentError.single("mode", f"unknown mode {mode}")
+        response = await self._interface(request, deadline)
+        response.mode = mode
+        response.request_id = current_request_id()
+        response.timings.total_ms = (time.perf_counter() - started) * 1000
+        return response
+
+    async def _interface(self, request: grasp_pb2.PlanGraspRequest,
+                         deadline: Deadline) -> grasp_pb2.PlanGraspResponse:
+        map_request = mapper_pb2.MapRequest(
+            hand=request.hand, interface=request.interface,
+            scene_points_m=request.scene_points_m, constraints=request.constraints)
+        if request.HasField("table_z_m"):
+            map_request.table_z_m = request.table_z_m
+        t0 = time.perf_counter()
+        mapped = await self.backends.mapper.Map(map_request, timeout=deadline.remaining(),
+                                                metadata=self.metadata())
+        stage_ms = {"mapper": (time.perf_counter() - t0) * 1000}
+        grasps = list(mapped.grasps)
+        ranking = types_pb2.RANKING_CGR_PROBABILITY
+        if grasps:
+            t0 = time.perf_counter()
+            ranking, grasps = await self._rank(request, grasps, deadline)
+            stage_ms["scorer"] = (time.perf_counter() - t0) * 1000
+        response = grasp_pb2.PlanGraspResponse(
+            grasps=grasps, ranking=ranking, candidates_generated=mapped.stats.generated,
+            candidates_rejected=mapped.stats.rejected_collision
+            + mapped.stats.rejected_constraints)
+        response.timings.stage_ms.update(stage_ms)
+        return response
+
+    async def _rank(self, request: grasp_pb2.PlanGraspRequest, grasps: list[types_pb2.HandGrasp],
+                    deadline: Deadline) -> tuple[int, list[types_pb2.HandGrasp]]:
+        """Rank by the scorer's beta (beta > 0.5 first); fall back to CGR probability order.
+
+        The mapper already returns candidates by CGR probability, so the fallback keeps them.
+        """
+        try:
+            scored = await self.backends.scorer.Score(
+                scorer_pb2.ScoreRequest(hand=request.hand, object=request.interface.object,
+                                        candidates=grasps),
+                timeout=min(deadline.remaining(), self.scorer_budget_s), metadata=self.metadata())
+        except grpc.aio.AioRpcError as exc:
+            if exc.code() in (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
+                              grpc.StatusCode.DEADLINE_EXCEEDED):
+                return types_pb2.RANKING_CGR_PROBABILITY, grasps
+            raise
+        beta = from_ndarray(scored.stability, "scorer.stability", shape=(len(grasps),))
+        contacts = from_ndarray(scored.contact_counts, "scorer.contact_counts",
+                                shape=(len(grasps),))
+        for g, b, c in zip(grasps, beta, contacts, strict=True):
+            g.score = float(b)
+            g.contact_count = int(c)
+        # Stable grasps (beta > 0.5) first, each group by beta.
+        grasps.sort(key=lambda g: (g.score <= 0.5, -g.score))
+        return types_pb2.RANKING_SCORER, grasps

@@ -1,0 +1,1 @@
+"""Shared service runtime: bootstrap, health, reflection, interceptors, errors, config, codecs."""

@@ -1,0 +1,1 @@
+"""PyBullet robot harness: calls adavlg only through its public API, like a real robot."""
