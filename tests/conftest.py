@@ -36,6 +36,8 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     url = env["ADAVLG_GATEWAY_URL"]
 
     def ready() -> bool:
+        if proc.poll() is not None:
+            raise AssertionError("launcher exited:\n" + (log_dir / "launcher.log").read_text())
         try:
             return httpx.get(f"{url}/readyz", timeout=1.0).status_code == 200
         except httpx.HTTPError:

@@ -52,11 +52,11 @@ def listening(port: int) -> bool:
 
 def spawn(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
     return subprocess.Popen([sys.executable, *args], env=env, cwd=ROOT,
-                            stdout=open(log, "ab"), stderr=subprocess.STDOUT,  # noqa: SIM115
+                            stdout=open(log, "ab"), stderr=subprocess.STDOUT,
                             start_new_session=True)
 
 
-def wait_until(predicate, timeout_s: float, interval_s: float = 0.1) -> bool:  # noqa: ANN001
+def wait_until(predicate, timeout_s: float, interval_s: float = 0.1) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if predicate():

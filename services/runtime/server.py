@@ -100,21 +100,21 @@ async def serve(defn: ServiceDefinition, *, port: int | None = None,
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGTERM, signal.SIGINT):
         loop.add_signal_handler(sig, stop.set)
-
-    if defn.load is not None:
-        started = loop.time()
-        await defn.load()
-        log.info("loaded", seconds=round(loop.time() - started, 3))
-    await set_health(health_servicer, names, serving=True)
-    log.info("serving", grpc_service=defn.full_name)
-
-    await stop.wait()
-    log.info("shutting down", grace_s=settings.grace_s)
-    await health_servicer.enter_graceful_shutdown()
-    await server.stop(grace=settings.grace_s)
-    if defn.close is not None:
-        await defn.close()
-    log.info("stopped")
+    try:
+        if defn.load is not None:
+            started = loop.time()
+            await defn.load()
+            log.info("loaded", seconds=round(loop.time() - started, 3))
+        await set_health(health_servicer, names, serving=True)
+        log.info("serving", grpc_service=defn.full_name)
+        await stop.wait()
+        log.info("shutting down", grace_s=settings.grace_s)
+    finally:
+        await health_servicer.enter_graceful_shutdown()
+        await server.stop(grace=settings.grace_s)
+        if defn.close is not None:
+            await defn.close()
+        log.info("stopped")
 
 
 def run_service(make_definition: Callable[[], ServiceDefinition]) -> None:

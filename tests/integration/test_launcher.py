@@ -11,7 +11,7 @@ from services.runtime.config import BACKEND_NAMES
 from tests.helpers import listening, port_of, spawn, stack_env, wait_until
 
 
-def test_readyz_names_a_killed_backend(tmp_path) -> None:  # noqa: ANN001
+def test_readyz_names_a_killed_backend(tmp_path) -> None:
     env = stack_env(tmp_path)
     procs = {n: spawn(["-m", f"services.{n}"], env, tmp_path / f"{n}.log")
              for n in ("reasoner", "scorer", "gateway")}
@@ -38,7 +38,7 @@ def test_readyz_names_a_killed_backend(tmp_path) -> None:  # noqa: ANN001
             p.wait(timeout=20)
 
 
-def test_launcher_stops_everything_when_a_child_dies(tmp_path) -> None:  # noqa: ANN001
+def test_launcher_stops_everything_when_a_child_dies(tmp_path) -> None:
     env = stack_env(tmp_path)
     proc = spawn(["-m", "services.cli", "up", "--only", "reasoner,tracker"], env,
                  tmp_path / "launcher.log")
@@ -53,7 +53,7 @@ def test_launcher_stops_everything_when_a_child_dies(tmp_path) -> None:  # noqa:
     assert wait_until(lambda: not any(listening(p) for p in ports), 15)
 
 
-def test_sigterm_leaves_no_process_or_port(tmp_path) -> None:  # noqa: ANN001
+def test_sigterm_leaves_no_process_or_port(tmp_path) -> None:
     env = stack_env(tmp_path)
     proc = spawn(["-m", "services.cli", "up", "--only", "reasoner,scorer"], env,
                  tmp_path / "launcher.log")

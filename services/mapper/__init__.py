@@ -1,0 +1,1 @@
+"""Base policy stage 1: grasp interface + hand -> collision-free hand grasp candidates."""

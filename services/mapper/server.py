@@ -1,0 +1,243 @@
+"""MapperService servicer: decode the interface, call ``core.map_grasps``, encode HandGrasps."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+import grpc
+import numpy as np
+
+from adavlg.codecs import (
+    InvalidArgumentError,
+    from_ndarray,
+    is_set,
+    matrix_to_quat_xyzw,
+    vec3,
+    vec3_to_array,
+)
+from adavlg.v1 import mapper_pb2 as pb
+from adavlg.v1 import mapper_pb2_grpc as pb_grpc
+from adavlg.v1 import types_pb2
+from services.hands.model import HandModel
+from services.hands.registry import BUILTIN_DIR, hand_dir, list_hands, load_hand
+from services.hands.spec import HandSpecError
+from services.mapper.core import (
+    CGRs,
+    MappedGrasps,
+    MapperConstraints,
+    MapperInputError,
+    MapperOptions,
+    map_grasps,
+)
+from services.runtime.config import env_int
+from services.runtime.errors import NotFoundError
+from services.runtime.interceptors import current_request_id
+from services.runtime.logs import get_logger
+from services.runtime.server import ServiceDefinition
+from services.taxonomy import feix_name
+
+_FLOATS = ("float32", "float64")
+_log = get_logger("adavlg.mapper")
+
+
+def get_hand_model(name: str) -> HandModel:
+    try:
+        return load_hand(name)
+    except KeyError as exc:
+        raise NotFoundError(f"unknown hand '{name}'; known: {', '.join(list_hands())}") from exc
+
+
+def hand_info(model: HandModel) -> types_pb2.HandInfo:
+    ranges = model.width_ranges_m
+    origin = "builtin" if hand_dir(model.name).parent == BUILTIN_DIR else "user"
+    return types_pb2.HandInfo(
+        name=model.name, joint_names=model.joint_names,
+        actuated_joint_names=model.actuated_joint_names, base_link=model.spec.base_link,
+        min_width_m=float(ranges[:, 0].min()), max_width_m=float(ranges[:, 1].max()),
+        origin=origin,
+        grasp_types=[types_pb2.GraspTypeInfo(
+            name=t.name, feix_id=t.feix_id, feix_name=feix_name(t.feix_id),
+            min_width_m=t.width_min_m, max_width_m=t.width_max_m,
+            contact_links=list(t.contact_links)) for t in model.grasp_types])
+
+
+def decode_cgrs(msg: types_pb2.ContactGraspArray, field: str) -> CGRs:
+    # Non-finite values pass the codec so the core can name the offending row.
+    pts = from_ndarray(msg.contact_points_m, f"{field}.contact_points_m", dtypes=_FLOATS,
+                       shape=(None, 3), allow_nonfinite=True)
+    n = pts.shape[0]
+    def arr(name: str, shape: tuple[int | None, ...]) -> np.ndarray:
+        return from_ndarray(getattr(msg, name), f"{field}.{name}", dtypes=_FLOATS, shape=shape,
+                            allow_nonfinite=True)
+    probs = (arr("contact_probabilities", (n,)) if is_set(msg.contact_probabilities)
+             else np.ones(n))
+    return CGRs(contact_point_m=pts, approach=arr("approaches", (n, 3)),
+                baseline=arr("baselines", (n, 3)), width_m=arr("widths_m", (n,)),
+                probability=probs)
+
+
+def decode_constraints(request: pb.MapRequest, model: HandModel) -> MapperConstraints:
+    c = request.constraints
+    wanted = [list(request.interface.grasp_types), list(c.grasp_types)]
+    nonempty = [w for w in wanted if w]
+    allowed = None
+    if nonempty:
+        allowed = [t for t in nonempty[0] if all(t in w for w in nonempty[1:])]
+        known = set(model.grasp_type_names)
+        for path, names in (("interface.grasp_types", wanted[0]),
+                            ("constraints.grasp_types", wanted[1])):
+            for i, t in enumerate(names):
+                if t not in known:
+                    raise InvalidArgumentError.single(
+                        f"{path}[{i}]", f"hand '{model.name}' has no grasp type '{t}' "
+                        f"(has {model.grasp_type_names})")
+    if c.min_width_m < 0 or c.max_width_m < 0 or not np.isfinite([c.min_width_m,
+                                                                    c.max_width_m]).all():
+        raise InvalidArgumentError.single("constraints.min_width_m", "widths must be >= 0")
+    width = None
+    if c.min_width_m > 0 or c.max_width_m > 0:
+        hi = c.max_width_m if c.max_width_m > 0 else np.inf
+        if hi < c.min_width_m:
+            raise InvalidArgumentError.single("constraints.max_width_m", "below min_width_m")
+        width = (c.min_width_m, hi)
+    axis = None
+    angle = np.pi / 2
+    if c.HasField("approach_cone_axis"):
+        axis = vec3_to_array(c.approach_cone_axis)
+        if not np.isfinite(axis).all() or np.linalg.norm(axis) < 1e-9:
+            raise InvalidArgumentError.single("constraints.approach_cone_axis",
+                                              "must be a non-zero finite vector")
+        if not 0 < c.max_approach_angle_deg <= 180:
+            raise InvalidArgumentError.single("constraints.max_approach_angle_deg",
+                                              "must lie in (0, 180] when an axis is given")
+        angle = np.deg2rad(c.max_approach_angle_deg)
+    max_candidates = c.max_candidates or env_int("ADAVLG_MAPPER_MAX_CANDIDATES", 256)
+    return MapperConstraints(allowed_grasp_types=allowed, width_range_m=width,
+                             approach_cone_axis=axis, approach_cone_max_angle_rad=angle,
+                             max_candidates=max_candidates)
+
+
+def encode_grasps(mapped: MappedGrasps, cgrs: CGRs, model: HandModel,
+                  instance_ids: np.ndarray) -> list[types_pb2.HandGrasp]:
+    """One HandGrasp per candidate; rotations converted in one vectorised call."""
+    q_base = matrix_to_quat_xyzw(mapped.T_world_base[:, :3, :3])
+    q_pre = matrix_to_quat_xyzw(mapped.T_world_pregrasp[:, :3, :3])
+    t_base = mapped.T_world_base[:, :3, 3]
+    t_pre = mapped.T_world_pregrasp[:, :3, 3]
+    preshapes = {t: model.open_config_full(t).tolist()
+                 for t in np.unique(mapped.grasp_type_index).tolist()}
+    i = mapped.cgr_index
+    p, va, vb = cgrs.contact_point_m[i], cgrs.approach[i], cgrs.baseline[i]
+    w, prob = np.asarray(cgrs.width_m)[i], np.asarray(cgrs.probability)[i]
+    out = []
+    for k in range(len(mapped)):  # message construction; the maths above is batched
+        out.append(types_pb2.HandGrasp(
+            hand=mapped.hand, grasp_type=mapped.grasp_type_names[mapped.grasp_type_index[k]],
+            base_pose=types_pb2.Pose(position_m=vec3(t_base[k]), orientation=types_pb2.Quaternion(
+                x=q_base[k, 0], y=q_base[k, 1], z=q_base[k, 2], w=q_base[k, 3])),
+            pregrasp_pose=types_pb2.Pose(position_m=vec3(t_pre[k]),
+                                         orientation=types_pb2.Quaternion(
+                x=q_pre[k, 0], y=q_pre[k, 1], z=q_pre[k, 2], w=q_pre[k, 3])),
+            joint_names=mapped.joint_names, joint_positions=mapped.q_full[k].tolist(),
+            preshape_joint_positions=preshapes[int(mapped.grasp_type_index[k])],
+            depth_offset_m=float(mapped.depth_m[k]), score=float(mapped.score[k]),
+            width_m=float(w[k]),
+            source=types_pb2.ContactGrasp(
+                contact_point_m=vec3(p[k]), approach=vec3(va[k]), baseline=vec3(vb[k]),
+                width_m=float(w[k]), contact_probability=float(prob[k]),
+                instance_id=int(instance_ids[i[k]]), point_index=int(i[k]))))
+    return out
+
+
+def run_map(request: pb.MapRequest) -> pb.MapResponse:
+    """Decode -> core -> encode; runs in a worker thread."""
+    started = time.perf_counter()
+    if not request.hand:
+        raise InvalidArgumentError.single("hand", "required")
+    model = get_hand_model(request.hand)
+    obj = request.interface.object
+    object_points = from_ndarray(obj.points_m, "interface.object.points_m", dtypes=_FLOATS,
+                                 shape=(None, 3))
+    cgrs = decode_cgrs(request.interface.cgrs, "interface.cgrs")
+    n = len(cgrs)
+    instance_ids = (from_ndarray(request.interface.cgrs.instance_ids,
+                                 "interface.cgrs.instance_ids", dtypes=("int32", "int64"),
+                                 shape=(n,))
+                    if is_set(request.interface.cgrs.instance_ids)
+                    else np.full(n, obj.instance_id))
+    scene = (from_ndarray(request.scene_points_m, "scene_points_m", dtypes=_FLOATS,
+                          shape=(None, 3)) if is_set(request.scene_points_m) else object_points)
+    table = request.table_z_m if request.HasField("table_z_m") else None
+    if table is not None and not np.isfinite(table):
+        raise InvalidArgumentError.single("table_z_m", "must be finite")
+    options = MapperOptions()
+    if request.depths_m:
+        depths = np.asarray(request.depths_m)
+        if not np.isfinite(depths).all() or (depths < 0).any() or (depths > 0.2).any():
+            raise InvalidArgumentError.single("depths_m", "each depth must lie in [0, 0.2] m")
+        options.depths_m = depths
+    constraints = decode_constraints(request, model)
+    decoded = time.perf_counter()
+    try:
+        mapped = map_grasps(cgrs, model, scene_cloud_m=scene, table=table,
+                            constraints=constraints, options=options)
+    except MapperInputError as exc:
+        raise InvalidArgumentError.single(f"interface.{exc.field}", exc.message) from exc
+    mapped_at = time.perf_counter()
+    grasps = encode_grasps(mapped, cgrs, model, instance_ids)
+    response = pb.MapResponse(
+        request_id=current_request_id(), grasps=grasps,
+        ranking=types_pb2.RANKING_CGR_PROBABILITY,
+        stats=pb.MapStats(generated=mapped.generated,
+                          rejected_constraints=mapped.rejected_constraints,
+                          rejected_collision=mapped.rejected_collision, returned=len(grasps)))
+    done = time.perf_counter()
+    response.timings.stage_ms.update({"decode": (decoded - started) * 1000,
+                                      "map": (mapped_at - decoded) * 1000,
+                                      "encode": (done - mapped_at) * 1000})
+    response.timings.total_ms = (done - started) * 1000
+    return response
+
+
+class MapperServicer(pb_grpc.MapperServiceServicer):
+    async def Map(self, request: pb.MapRequest,
+                  context: grpc.aio.ServicerContext) -> pb.MapResponse:
+        # CPU-bound numpy work off the event loop so health checks stay responsive;
+        # to_thread copies the context, so the request id follows into the worker.
+        return await asyncio.to_thread(run_map, request)
+
+    async def ListHands(self, request: pb.ListHandsRequest,
+                        context: grpc.aio.ServicerContext) -> pb.ListHandsResponse:
+        hands = []
+        for name in list_hands():  # re-scanned so hands added at run time appear
+            try:
+                hands.append(hand_info(await asyncio.to_thread(load_hand, name)))
+            except (HandSpecError, OSError, RuntimeError) as exc:
+                _log.warning("hand failed to load", hand=name, error=str(exc))
+        return pb.ListHandsResponse(hands=hands)
+
+    async def GetHand(self, request: pb.GetHandRequest,
+                      context: grpc.aio.ServicerContext) -> pb.GetHandResponse:
+        model = await asyncio.to_thread(get_hand_model, request.name)
+        return pb.GetHandResponse(hand=hand_info(model), urdf=model.urdf_text,
+                                  spec_yaml=model.spec_text)
+
+
+async def _preload() -> None:
+    """Load every hand and its tables (and warm the sphere tables) before SERVING."""
+    def load_all() -> None:
+        for name in list_hands():
+            # A broken user hand must not take the service down with it; it is reported and
+            # answered as NOT_FOUND/INVALID until fixed.
+            try:
+                model = load_hand(name)
+                model.lookup_spheres(np.zeros(1, np.int64), model.width_ranges_m[:1, 0])
+            except Exception as exc:
+                _log.exception("hand failed to load", hand=name, error=str(exc))
+    await asyncio.to_thread(load_all)
+
+
+def definition() -> ServiceDefinition:
+    return ServiceDefinition("mapper", MapperServicer(),
+                             pb_grpc.add_MapperServiceServicer_to_server, load=_preload)
