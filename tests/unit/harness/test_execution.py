@@ -1,0 +1,81 @@
+"""Grasp execution in PyBullet: a known top-down grasp on a box succeeds for every built-in
+hand; the same grasp in the air has no contact; a grasp through the table collides."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+import pytest
+
+from services.hands.registry import load_hand
+from services.mapper.core import CGRs, MapperConstraints, map_grasps
+from sim_harness.execution import GraspCommand, HandAsset, execute_grasp
+
+# A pad-opposition type per hand that suits a top-down grasp of a 5 cm box.
+TOP_DOWN_TYPE = {"parallel": "Prismatic_2_Finger", "dh3": "pose3",
+                 "allegro": "Prismatic_2_Finger", "inspire": "Prismatic_2_Finger"}
+BOX_HALF_M = (0.025, 0.03, 0.04)
+
+
+@pytest.fixture
+def world() -> Iterator[tuple[int, int, int]]:
+    cid = p.connect(p.DIRECT)
+    p.setGravity(0, 0, -9.81, physicsClientId=cid)
+    plane = p.loadURDF(f"{pybullet_data.getDataPath()}/plane.urdf", physicsClientId=cid)
+    col = p.createCollisionShape(p.GEOM_BOX, halfExtents=BOX_HALF_M, physicsClientId=cid)
+    box = p.createMultiBody(0.2, col, basePosition=[0, 0, BOX_HALF_M[2]], physicsClientId=cid)
+    p.changeDynamics(box, -1, lateralFriction=1.0, physicsClientId=cid)
+    for _ in range(20):
+        p.stepSimulation(physicsClientId=cid)
+    yield cid, plane, box
+    p.disconnect(cid)
+
+
+def top_down_command(hand_name: str) -> tuple[HandAsset, GraspCommand]:
+    """Map one analytic CGR (contact on the box's -x face, 2 cm below its top, closing +x,
+    approaching straight down) with the hand's own lookup table."""
+    hand = load_hand(hand_name)
+    w = 2 * BOX_HALF_M[0]
+    cgr = CGRs(np.array([[-BOX_HALF_M[0], 0.0, 2 * BOX_HALF_M[2] - 0.02]]),
+               np.array([[0.0, 0.0, -1.0]]), np.array([[1.0, 0.0, 0.0]]), np.array([w]),
+               np.array([1.0]))
+    grasp_type = TOP_DOWN_TYPE[hand_name]
+    mapped = map_grasps(cgr, hand, table=0.0,
+                        constraints=MapperConstraints(allowed_grasp_types=[grasp_type]))
+    assert len(mapped), f"{hand_name}: no collision-free top-down candidate"
+    k = int(np.argmax(mapped.depth_m))  # the deepest feasible depth holds best
+    asset = HandAsset.from_api({"name": hand_name, "urdf": hand.urdf_text,
+                                "spec_yaml": hand.spec_text})
+    command = GraspCommand(grasp_type, hand.joint_names, mapped.q_full[k],
+                           hand.open_config_full(int(mapped.grasp_type_index[k])),
+                           mapped.T_world_base[k], mapped.T_world_pregrasp[k])
+    return asset, command
+
+
+def shifted(command: GraspCommand, dz_m: float) -> GraspCommand:
+    T, T_pre = command.T_world_base.copy(), command.T_world_pregrasp.copy()
+    T[2, 3] += dz_m
+    T_pre[2, 3] += dz_m
+    return GraspCommand(command.grasp_type, command.joint_names, command.q_grasp,
+                        command.q_preshape, T, T_pre)
+
+
+@pytest.mark.parametrize("hand_name", sorted(TOP_DOWN_TYPE))
+def test_top_down_box_grasp(world: tuple[int, int, int], hand_name: str) -> None:
+    cid, plane, box = world
+    asset, command = top_down_command(hand_name)
+    result = execute_grasp(cid, asset, command, box, [plane])
+    assert result.outcome == "success", result
+    assert result.lift_height_m >= 0.10
+
+    p.resetBasePositionAndOrientation(box, [0, 0, BOX_HALF_M[2]], [0, 0, 0, 1],
+                                      physicsClientId=cid)
+    in_air = execute_grasp(cid, asset, shifted(command, 0.10), box, [plane])
+    assert in_air.outcome == "no_contact", in_air
+
+    through_table = execute_grasp(cid, asset, shifted(command, -0.12), box, [plane])
+    assert through_table.outcome == "initial_collision", through_table
+    assert plane in through_table.collision_with
