@@ -42,6 +42,9 @@ def run_provenance() -> dict[str, str]:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    import sys
+
+    args.argv_tail = sys.argv[3:] if len(sys.argv) > 3 else []
     out = Path(args.out or f"docs/results/{args.bench_name}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     if args.bench_name == "mapper":
@@ -56,7 +59,45 @@ def cmd_bench(args: argparse.Namespace) -> int:
         md.write_text(write_markdown(result))
         print(md.read_text())
         return 0
+    if args.bench_name == "clutter":
+        return bench_clutter(args, out)
+    if args.bench_name == "e2e":
+        from services.bench_e2e import run_e2e_bench
+
+        return run_e2e_bench(out, repeats=args.repeats)
     raise SystemExit(f"unknown benchmark {args.bench_name}")
+
+
+def bench_clutter(args: argparse.Namespace, out: Path) -> int:
+    """Clutter grasping in PyBullet against a live stack (started here when none answers)."""
+    from adavlg.client import GraspClient
+    from services.runtime.config import gateway_http_url, service_addr
+    from services.stack import running_stack
+    from sim_harness.loop import run_clutter_bench, table_markdown
+
+    hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
+    levels = (args.level or "dense,random,loose").split(",")
+    records_path = out.with_suffix(".trials.jsonl")
+    image_dir = out.parent / f"{out.stem}_images" if args.images else None
+    rows = []
+    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
+                                           timeout_s=120) as client:
+        for hand in hands:
+            for level in levels:
+                summary, _ = run_clutter_bench(client, hand, args.split, level, args.scenes,
+                                               args.seed, mode=args.mode, image_dir=image_dir,
+                                               records_path=records_path)
+                summary["ranking"] = args.ranking_label
+                rows.append(summary)
+    result = {"bench": "clutter", **run_provenance(), "seed": args.seed,
+              "command": " ".join(["adavlg", "bench", "clutter", *args.argv_tail]),
+              "rows": rows}
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    md = table_markdown(rows, f"Clutter grasping, {args.split} split, top-1 success "
+                              f"(trials), mode {args.mode}")
+    out.with_suffix(".md").write_text(md)
+    print(md)
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -77,8 +118,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_hands)
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
-    p.add_argument("bench_name", choices=["mapper"])
+    p.add_argument("bench_name", choices=["mapper", "clutter", "e2e"])
     p.add_argument("--out", default=None, help="result JSON (default docs/results/NAME.json)")
-    p.add_argument("--hands", default=None, help="comma-separated hands (default: built-ins)")
+    p.add_argument("--hands", default=None, help="mapper: comma-separated hands")
     p.add_argument("--repeats", type=int, default=20)
+    p.add_argument("--hand", default=None, help="clutter: hand(s), comma-separated")
+    p.add_argument("--level", default=None, help="clutter: dense,random,loose (default all)")
+    p.add_argument("--split", default="heldout", choices=["train", "validation", "heldout"])
+    p.add_argument("--scenes", type=int, default=20)
+    p.add_argument("--seed", type=int, default=1_000_000)
+    p.add_argument("--mode", default="cluttered", choices=["cluttered", "oracle_interface"])
+    p.add_argument("--images", action="store_true", help="clutter: a PNG per trial")
+    p.add_argument("--ranking-label", default="cgr_probability", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_bench)

@@ -127,7 +127,7 @@ def _rotation_deg(q0: np.ndarray, q1: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))))
 
 
-class _LoadedHand:
+class LoadedHand:
     """A hand body in a world, with joint bookkeeping and coupling emulation."""
 
     def __init__(self, cid: int, asset: HandAsset, command: GraspCommand,
@@ -238,7 +238,7 @@ def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body
     p.setTimeStep(opts.time_step_s, physicsClientId=cid)
     start_pos, start_orn = (np.array(v) for v in
                             p.getBasePositionAndOrientation(target_body, physicsClientId=cid))
-    hand = _LoadedHand(cid, asset, command, opts)
+    hand = LoadedHand(cid, asset, command, opts)
     try:
         everything = [*obstacle_bodies, target_body]
         hit = hand.penetrating(everything, opts.collision_tolerance_m)

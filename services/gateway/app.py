@@ -10,9 +10,11 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from grpc_health.v1 import health
 from prometheus_client import make_asgi_app
+from pydantic import ValidationError
 from starlette.types import Receive, Scope, Send
 
 from adavlg.v1 import grasp_pb2_grpc, mapper_pb2
@@ -26,6 +28,7 @@ from services.gateway.problems import (
     install_problem_handlers,
     problem_response,
 )
+from services.gateway.uploads import request_from_form
 from services.runtime.config import env_bool, env_float, env_int, listen_port
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 from services.runtime.logs import get_logger
@@ -127,13 +130,58 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
             mapper_pb2.ListHandsRequest(), timeout=backend_timeout_s, metadata=_metadata())
         return schemas.grasp_type_usage(resp.hands)
 
-    @app.post("/v1/grasps", tags=["grasps"],
+    plan_schema = schemas.PlanGraspIn.model_json_schema(
+        ref_template="#/components/schemas/{model}")
+    plan_defs = plan_schema.pop("$defs", {})
+    plan_body = {"requestBody": {"required": True, "content": {
+        "application/json": {"schema": plan_schema},
+        "multipart/form-data": {"schema": {"type": "object", "required": ["request"],
+                                           "properties": {
+            "request": {"type": "string", "description": "PlanGraspIn as JSON"},
+            "color_0": {"type": "string", "format": "binary", "description": "PNG/JPEG"},
+            "depth_0": {"type": "string", "format": "binary",
+                        "description": ".npy float32 m / uint16 mm, or 16-bit PNG in mm"},
+            "mask_0": {"type": "string", "format": "binary"},
+            "arrays": {"type": "string", "format": "binary",
+                       "description": ".npz with depth_{i}, rgb_{i}, mask_{i}"}}}}}}}
+
+    @app.post("/v1/grasps", tags=["grasps"], openapi_extra=plan_body,
               responses={code: PROBLEM_RESPONSES[code] for code in (404, 413, 422, 501, 503, 504)})
-    async def plan_grasps(body: schemas.PlanGraspIn, request: Request) -> schemas.PlanGraspOut:
-        """Plan ranked, executable grasps for a hand (mode ``interface`` in this release)."""
-        response = await request.app.state.planner.plan(body.to_proto())
+    async def plan_grasps(request: Request) -> schemas.PlanGraspOut:
+        """Plan ranked, executable grasps for a hand.
+
+        Modes: ``interface`` (object cloud + CGRs) and ``cluttered`` (calibrated RGB-D views,
+        optionally a target instance or pixel). JSON bodies carry arrays as nested lists or
+        packed base64; multipart bodies carry a JSON ``request`` part plus image/array files.
+        """
+        ctype = request.headers.get("content-type", "")
+        if ctype.startswith("multipart/form-data"):
+            async with request.form() as form:
+                proto = await request_from_form(form)
+        elif ctype.startswith("application/json") or not ctype:
+            try:
+                body = schemas.PlanGraspIn.model_validate_json(await request.body())
+            except ValidationError as exc:
+                raise RequestValidationError(exc.errors()) from exc
+            proto = body.to_proto()
+        else:
+            return problem_response(415, f"unsupported content-type {ctype!r}; send JSON or "
+                                    "multipart/form-data", instance="/v1/grasps")
+        response = await request.app.state.planner.plan(proto)
         return schemas.PlanGraspOut.from_proto(response)
 
+    default_openapi = app.openapi
+
+    def openapi() -> dict:
+        # The hand-written request body references models FastAPI did not collect itself.
+        if app.openapi_schema is None:
+            spec = default_openapi()
+            spec.setdefault("components", {}).setdefault("schemas", {}).update(
+                {**plan_defs, "PlanGraspIn": plan_schema})
+            app.openapi_schema = spec
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
     return app
 
 

@@ -11,15 +11,14 @@ import time
 import grpc
 
 from adavlg.codecs import from_ndarray
-from adavlg.v1 import grasp_pb2, mapper_pb2, scorer_pb2, types_pb2
+from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, scorer_pb2, types_pb2
+from services.gateway import compose
 from services.gateway.backends import Backends
 from services.runtime.config import env_float
 from services.runtime.errors import InvalidArgumentError, UnimplementedError
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 
 _MODE_LATER = {
-    grasp_pb2.GRASP_MODE_CLUTTERED: "mode 'cluttered' needs the spatial prior (perception), "
-                                    "which lands with issue 4",
     grasp_pb2.GRASP_MODE_FUNCTIONAL: "mode 'functional' needs the cognitive prior (reasoner and "
                                      "grounding), which lands in a later issue",
 }
@@ -53,21 +52,64 @@ class GraspPlanner:
         mode = request.mode or grasp_pb2.GRASP_MODE_INTERFACE
         if mode in _MODE_LATER:
             raise UnimplementedError(_MODE_LATER[mode])
-        if mode != grasp_pb2.GRASP_MODE_INTERFACE:
+        if mode == grasp_pb2.GRASP_MODE_INTERFACE:
+            response = await self._base_policy(
+                request, request.interface, request.scene_points_m,
+                request.table_z_m if request.HasField("table_z_m") else None, deadline)
+        elif mode == grasp_pb2.GRASP_MODE_CLUTTERED:
+            response = await self._cluttered(request, deadline)
+        else:
             raise InvalidArgumentError.single("mode", f"unknown mode {mode}")
-        response = await self._interface(request, deadline)
         response.mode = mode
         response.request_id = current_request_id()
         response.timings.total_ms = (time.perf_counter() - started) * 1000
         return response
 
-    async def _interface(self, request: grasp_pb2.PlanGraspRequest,
+    async def _cluttered(self, request: grasp_pb2.PlanGraspRequest,
                          deadline: Deadline) -> grasp_pb2.PlanGraspResponse:
+        """M_s then the base policy: views -> scene -> target interface -> hand grasps."""
+        if not request.views:
+            raise InvalidArgumentError.single("views", "mode 'cluttered' needs camera views")
+        perceive = perception_pb2.PerceiveRequest(views=request.views)
+        if request.HasField("workspace"):
+            perceive.workspace.CopyFrom(request.workspace)
+        t0 = time.perf_counter()
+        scene = await self.backends.perception.Perceive(perceive, timeout=deadline.remaining(),
+                                                        metadata=self.metadata())
+        perception_ms = (time.perf_counter() - t0) * 1000
+        if scene.empty_reason:
+            response = grasp_pb2.PlanGraspResponse(ranking=types_pb2.RANKING_CGR_PROBABILITY,
+                                                   empty_reason=scene.empty_reason)
+            response.timings.stage_ms["perception"] = perception_ms
+            return response
+        points = from_ndarray(scene.points_m, "perception.points_m", shape=(None, 3))
+        normals = from_ndarray(scene.normals, "perception.normals", shape=(None, 3))
+        ids = from_ndarray(scene.instance_ids, "perception.instance_ids")
+        targets = compose.select_instances(request, scene, points, ids)
+        iface = compose.slice_interface(scene, points, normals, ids, targets)
+        response = await self._base_policy(request, iface, scene.points_m, scene.table_z_m,
+                                           deadline)
+        response.scene_id = scene.scene_id
+        if len(targets) == 1:
+            response.target.instance_id = targets[0]
+        if not response.grasps and not response.empty_reason:
+            response.empty_reason = ("no collision-free grasp for this hand on the selected "
+                                     "object(s)")
+        response.timings.stage_ms["perception"] = perception_ms
+        for name, ms in scene.timings.stage_ms.items():
+            response.timings.stage_ms[f"perception.{name}"] = ms
+        return response
+
+    async def _base_policy(self, request: grasp_pb2.PlanGraspRequest,
+                           interface: types_pb2.GraspInterface, scene_points_m: types_pb2.NdArray,
+                           table_z_m: float | None, deadline: Deadline,
+                           ) -> grasp_pb2.PlanGraspResponse:
+        """Mapper then scorer on one grasp interface."""
         map_request = mapper_pb2.MapRequest(
-            hand=request.hand, interface=request.interface,
-            scene_points_m=request.scene_points_m, constraints=request.constraints)
-        if request.HasField("table_z_m"):
-            map_request.table_z_m = request.table_z_m
+            hand=request.hand, interface=interface, scene_points_m=scene_points_m,
+            constraints=request.constraints)
+        if table_z_m is not None:
+            map_request.table_z_m = table_z_m
         t0 = time.perf_counter()
         mapped = await self.backends.mapper.Map(map_request, timeout=deadline.remaining(),
                                                 metadata=self.metadata())
@@ -76,7 +118,7 @@ class GraspPlanner:
         ranking = types_pb2.RANKING_CGR_PROBABILITY
         if grasps:
             t0 = time.perf_counter()
-            ranking, grasps = await self._rank(request, grasps, deadline)
+            ranking, grasps = await self._rank(request.hand, interface.object, grasps, deadline)
             stage_ms["scorer"] = (time.perf_counter() - t0) * 1000
         response = grasp_pb2.PlanGraspResponse(
             grasps=grasps, ranking=ranking, candidates_generated=mapped.stats.generated,
@@ -85,16 +127,16 @@ class GraspPlanner:
         response.timings.stage_ms.update(stage_ms)
         return response
 
-    async def _rank(self, request: grasp_pb2.PlanGraspRequest, grasps: list[types_pb2.HandGrasp],
-                    deadline: Deadline) -> tuple[int, list[types_pb2.HandGrasp]]:
+    async def _rank(self, hand: str, obj: types_pb2.ObjectGeometry,
+                    grasps: list[types_pb2.HandGrasp], deadline: Deadline,
+                    ) -> tuple[int, list[types_pb2.HandGrasp]]:
         """Rank by the scorer's beta (beta > 0.5 first); fall back to CGR probability order.
 
         The mapper already returns candidates by CGR probability, so the fallback keeps them.
         """
         try:
             scored = await self.backends.scorer.Score(
-                scorer_pb2.ScoreRequest(hand=request.hand, object=request.interface.object,
-                                        candidates=grasps),
+                scorer_pb2.ScoreRequest(hand=hand, object=obj, candidates=grasps),
                 timeout=min(deadline.remaining(), self.scorer_budget_s), metadata=self.metadata())
         except grpc.aio.AioRpcError as exc:
             if exc.code() in (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,

@@ -100,10 +100,77 @@ class ConstraintsIn(Strict):
     max_candidates: Annotated[int, Field(ge=0)] = 0
 
 
+class IntrinsicsIn(Strict):
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: Annotated[int, Field(gt=0)]
+    height: Annotated[int, Field(gt=0)]
+
+
+class CameraViewIn(Strict):
+    """One calibrated RGB-D view. Colour as PNG/JPEG (base64) or a packed uint8 [H, W, 3]
+    array; depth as float32 [H, W] metres or uint16 [H, W] millimetres (0/NaN = missing)."""
+
+    camera_id: str = ""
+    color_b64: str | None = Field(None, description="PNG or JPEG file, base64")
+    rgb: PackedArray | None = None
+    depth: PackedArray | None = Field(
+        None, description="required, unless sent as a multipart file depth_{i}")
+    intrinsics: IntrinsicsIn
+    camera_to_world: Pose = Field(description="T_world_camera, OpenCV axes")
+    instance_mask: PackedArray | None = Field(None, description="uint16 [H, W], 0 = background")
+
+    def to_proto(self, field: str) -> types_pb2.CameraView:
+        v = types_pb2.CameraView(camera_id=self.camera_id)
+        if self.color_b64 is not None:
+            try:
+                v.color.encoded = base64.b64decode(self.color_b64, validate=True)
+            except (binascii.Error, ValueError) as exc:
+                raise InvalidArgumentError.single(f"{field}.color_b64", "not base64") from exc
+        elif self.rgb is not None:
+            v.color.rgb.CopyFrom(array_to_proto(self.rgb, f"{field}.rgb"))
+        if self.depth is not None:
+            v.depth.CopyFrom(array_to_proto(self.depth, f"{field}.depth"))
+        i = self.intrinsics
+        v.intrinsics.CopyFrom(types_pb2.Intrinsics(fx=i.fx, fy=i.fy, cx=i.cx, cy=i.cy,
+                                                   width=i.width, height=i.height))
+        v.camera_to_world.CopyFrom(types_pb2.Pose(
+            position_m=vec3(self.camera_to_world.position_m),
+            orientation=types_pb2.Quaternion(**dict(zip("xyzw",
+                                                        self.camera_to_world.orientation_xyzw,
+                                                        strict=True)))))
+        if self.instance_mask is not None:
+            v.instance_mask.CopyFrom(array_to_proto(self.instance_mask, f"{field}.instance_mask"))
+        return v
+
+
+class PixelIn(Strict):
+    view_index: Annotated[int, Field(ge=0)]
+    u: Annotated[int, Field(ge=0)]
+    v: Annotated[int, Field(ge=0)]
+
+
+class TargetIn(Strict):
+    """Which object to grasp in a cluttered scene: an instance id or a pixel in a view."""
+
+    instance_id: int | None = None
+    pixel: PixelIn | None = None
+
+
+class WorkspaceIn(Strict):
+    min_m: Vector3
+    max_m: Vector3
+
+
 class PlanGraspIn(Strict):
     hand: str
     mode: Literal["interface", "cluttered", "functional"] = "interface"
     interface: GraspInterfaceIn | None = None
+    views: list[CameraViewIn] = []
+    target: TargetIn | None = None
+    workspace: WorkspaceIn | None = None
     scene_points_m: ArrayIn | None = Field(None, description="[M, 3] metres, world frame")
     table_z_m: float | None = Field(None, description="table top height, world z, metres")
     constraints: ConstraintsIn = ConstraintsIn()
@@ -116,6 +183,18 @@ class PlanGraspIn(Strict):
             req.interface.CopyFrom(interface_to_proto(self.interface))
         elif self.mode == "interface":
             raise InvalidArgumentError.single("interface", "required in mode 'interface'")
+        for i, view in enumerate(self.views):
+            req.views.append(view.to_proto(f"views[{i}]"))
+        if self.target is not None:
+            if self.target.pixel is not None:
+                px = self.target.pixel
+                req.target.pixel.CopyFrom(grasp_pb2.PixelTarget(view_index=px.view_index, u=px.u,
+                                                                v=px.v))
+            elif self.target.instance_id is not None:
+                req.target.instance_id = self.target.instance_id
+        if self.workspace is not None:
+            req.workspace.min_m.CopyFrom(vec3(self.workspace.min_m))
+            req.workspace.max_m.CopyFrom(vec3(self.workspace.max_m))
         req.scene_points_m.CopyFrom(array_to_proto(self.scene_points_m, "scene_points_m"))
         if self.table_z_m is not None:
             req.table_z_m = self.table_z_m
@@ -209,6 +288,8 @@ class PlanGraspOut(BaseModel):
     candidates_generated: int
     candidates_rejected: int
     scene_id: str = ""
+    target_instance_id: int = 0
+    empty_reason: str = ""
     timings: TimingsOut
 
     @classmethod
@@ -218,6 +299,7 @@ class PlanGraspOut(BaseModel):
                    grasps=[HandGraspOut.from_proto(g) for g in r.grasps],
                    candidates_generated=r.candidates_generated,
                    candidates_rejected=r.candidates_rejected, scene_id=r.scene_id,
+                   target_instance_id=r.target.instance_id, empty_reason=r.empty_reason,
                    timings=TimingsOut(stage_ms=dict(r.timings.stage_ms),
                                       total_ms=r.timings.total_ms))
 

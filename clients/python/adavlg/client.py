@@ -16,7 +16,7 @@ import httpx
 import numpy as np
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 
-from adavlg.codecs import pose_to_matrix, to_ndarray, vec3
+from adavlg.codecs import matrix_to_pose, pose_to_matrix, to_ndarray, vec3
 from adavlg.rich_status import field_violations
 from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, types_pb2
 
@@ -63,6 +63,9 @@ class PlanResult:
     stage_ms: dict[str, float]
     total_ms: float
     grasps: list[types_pb2.HandGrasp] = field(repr=False)
+    scene_id: str = ""
+    target_instance_id: int = 0
+    empty_reason: str = ""
 
     def __len__(self) -> int:
         return len(self.grasps)
@@ -80,7 +83,9 @@ class PlanResult:
             joint_names=list(gs[0].joint_names) if gs else [],
             joint_positions=np.array([list(g.joint_positions) for g in gs]).reshape(-1, n_j),
             scores=np.array([g.score for g in gs]), widths_m=np.array([g.width_m for g in gs]),
-            stage_ms=dict(r.timings.stage_ms), total_ms=r.timings.total_ms, grasps=gs)
+            stage_ms=dict(r.timings.stage_ms), total_ms=r.timings.total_ms, grasps=gs,
+            scene_id=r.scene_id, target_instance_id=r.target.instance_id,
+            empty_reason=r.empty_reason)
 
 
 def cgr_array(contact_points_m: np.ndarray, approaches: np.ndarray, baselines: np.ndarray,
@@ -95,6 +100,29 @@ def cgr_array(contact_points_m: np.ndarray, approaches: np.ndarray, baselines: n
         baselines=to_ndarray(np.asarray(baselines, np.float32).reshape(n, 3)),
         widths_m=to_ndarray(np.asarray(widths_m, np.float32).reshape(n)),
         contact_probabilities=to_ndarray(np.asarray(probs, np.float32).reshape(n)))
+
+
+def camera_view(depth_m: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray,
+                rgb: np.ndarray | None = None, instance_mask: np.ndarray | None = None,
+                camera_id: str = "") -> types_pb2.CameraView:
+    """One calibrated view for the contract.
+
+    ``depth_m``: float32 [H, W] metres (0/NaN = missing); ``K``: 3x3 pinhole intrinsics in
+    pixels; ``T_world_camera``: 4x4 pose of the OpenCV camera frame (x right, y down,
+    z forward); ``rgb``: uint8 [H, W, 3]; ``instance_mask``: uint16 [H, W], 0 = background.
+    """
+    depth = np.asarray(depth_m, np.float32)
+    h, w = depth.shape
+    view = types_pb2.CameraView(
+        camera_id=camera_id, depth=to_ndarray(depth),
+        intrinsics=types_pb2.Intrinsics(fx=float(K[0][0]), fy=float(K[1][1]), cx=float(K[0][2]),
+                                        cy=float(K[1][2]), width=w, height=h),
+        camera_to_world=matrix_to_pose(np.asarray(T_world_camera, np.float64)))
+    if rgb is not None:
+        view.color.rgb.CopyFrom(to_ndarray(np.asarray(rgb, np.uint8)))
+    if instance_mask is not None:
+        view.instance_mask.CopyFrom(to_ndarray(np.asarray(instance_mask, np.uint16)))
+    return view
 
 
 def _raise_for_problem(resp: httpx.Response) -> None:
@@ -197,6 +225,33 @@ class GraspClient:
                               _violations(exc)) from exc
         return PlanResult.from_proto(resp, request.hand)
 
+    def plan(
+        self, views: Sequence[types_pb2.CameraView], hand: str, *,
+        target_instance: int | None = None, target_pixel: tuple[int, int, int] | None = None,
+        workspace_m: tuple[Sequence[float], Sequence[float]] | None = None,
+        grasp_types: Sequence[str] = (), max_candidates: int = 0,
+        approach_cone_axis: Sequence[float] | None = None, max_approach_angle_deg: float = 0.0,
+        request_id: str | None = None,
+    ) -> PlanResult:
+        """Mode ``cluttered``: calibrated RGB-D views -> ranked grasps for ``hand``.
+
+        Build views with ``camera_view``. ``target_pixel`` is (view_index, u, v); without a
+        target every object in the scene is a candidate.
+        """
+        req = grasp_pb2.PlanGraspRequest(hand=hand, mode=grasp_pb2.GRASP_MODE_CLUTTERED,
+                                         views=list(views))
+        if target_instance is not None:
+            req.target.instance_id = target_instance
+        elif target_pixel is not None:
+            i, u, v = target_pixel
+            req.target.pixel.CopyFrom(types_pb2.PixelTarget(view_index=i, u=u, v=v))
+        if workspace_m is not None:
+            req.workspace.min_m.CopyFrom(vec3(workspace_m[0]))
+            req.workspace.max_m.CopyFrom(vec3(workspace_m[1]))
+        _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
+                   max_approach_angle_deg)
+        return self.plan_request(req, request_id)
+
     def plan_interface(
         self, hand: str, object_points_m: np.ndarray, cgrs: types_pb2.ContactGraspArray, *,
         object_normals: np.ndarray | None = None, scene_points_m: np.ndarray | None = None,
@@ -216,12 +271,18 @@ class GraspClient:
             req.scene_points_m.CopyFrom(to_ndarray(np.asarray(scene_points_m, np.float32)))
         if table_z_m is not None:
             req.table_z_m = table_z_m
-        req.constraints.grasp_types.extend(grasp_types)
-        req.constraints.max_candidates = max_candidates
-        if approach_cone_axis is not None:
-            req.constraints.approach_cone_axis.CopyFrom(vec3(approach_cone_axis))
-            req.constraints.max_approach_angle_deg = max_approach_angle_deg
+        _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
+                   max_approach_angle_deg)
         return self.plan_request(req, request_id)
+
+
+def _constrain(c: types_pb2.GraspConstraints, grasp_types: Sequence[str], max_candidates: int,
+               approach_cone_axis: Sequence[float] | None, max_approach_angle_deg: float) -> None:
+    c.grasp_types.extend(grasp_types)
+    c.max_candidates = max_candidates
+    if approach_cone_axis is not None:
+        c.approach_cone_axis.CopyFrom(vec3(approach_cone_axis))
+        c.max_approach_angle_deg = max_approach_angle_deg
 
 
 def _violations(exc: grpc.RpcError) -> list[dict[str, str]]:

@@ -48,7 +48,7 @@ class SceneInstance(_message.Message):
     def __init__(self, instance_id: _Optional[int] = ..., point_count: _Optional[int] = ..., centroid_m: _Optional[_Union[_types_pb2.Vec3, _Mapping]] = ..., extent_m: _Optional[_Union[_types_pb2.Vec3, _Mapping]] = ..., label: _Optional[str] = ...) -> None: ...
 
 class PerceiveResponse(_message.Message):
-    __slots__ = ("request_id", "scene_id", "points_m", "normals", "colors", "descriptors", "instance_ids", "instances", "cgrs", "table_z_m", "timings")
+    __slots__ = ("request_id", "scene_id", "points_m", "normals", "colors", "descriptors", "instance_ids", "instances", "cgrs", "table_z_m", "timings", "empty_reason")
     REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
     SCENE_ID_FIELD_NUMBER: _ClassVar[int]
     POINTS_M_FIELD_NUMBER: _ClassVar[int]
@@ -60,6 +60,7 @@ class PerceiveResponse(_message.Message):
     CGRS_FIELD_NUMBER: _ClassVar[int]
     TABLE_Z_M_FIELD_NUMBER: _ClassVar[int]
     TIMINGS_FIELD_NUMBER: _ClassVar[int]
+    EMPTY_REASON_FIELD_NUMBER: _ClassVar[int]
     request_id: str
     scene_id: str
     points_m: _types_pb2.NdArray
@@ -71,7 +72,8 @@ class PerceiveResponse(_message.Message):
     cgrs: _types_pb2.ContactGraspArray
     table_z_m: float
     timings: _types_pb2.Timings
-    def __init__(self, request_id: _Optional[str] = ..., scene_id: _Optional[str] = ..., points_m: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., normals: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., colors: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., descriptors: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., instance_ids: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., instances: _Optional[_Iterable[_Union[SceneInstance, _Mapping]]] = ..., cgrs: _Optional[_Union[_types_pb2.ContactGraspArray, _Mapping]] = ..., table_z_m: _Optional[float] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ...) -> None: ...
+    empty_reason: str
+    def __init__(self, request_id: _Optional[str] = ..., scene_id: _Optional[str] = ..., points_m: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., normals: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., colors: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., descriptors: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., instance_ids: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., instances: _Optional[_Iterable[_Union[SceneInstance, _Mapping]]] = ..., cgrs: _Optional[_Union[_types_pb2.ContactGraspArray, _Mapping]] = ..., table_z_m: _Optional[float] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ..., empty_reason: _Optional[str] = ...) -> None: ...
 
 class GroundRequest(_message.Message):
     __slots__ = ("scene_id", "object_phrase", "part_phrase", "target")

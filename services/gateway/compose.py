@@ -1,0 +1,78 @@
+"""Pure helpers of the cluttered composition: target selection and interface slicing."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adavlg.codecs import (
+    InvalidArgumentError,
+    from_ndarray,
+    is_set,
+    pose_to_matrix,
+    to_ndarray,
+)
+from adavlg.v1 import grasp_pb2, perception_pb2, types_pb2
+
+
+def pixel_point(view: types_pb2.CameraView, u: int, v: int, field: str) -> np.ndarray:
+    """World point under pixel (u, v) of a view, from its own depth."""
+    intr = view.intrinsics
+    if not (0 <= u < intr.width and 0 <= v < intr.height):
+        raise InvalidArgumentError.single(field, f"pixel ({u}, {v}) outside the "
+                                                 f"{intr.width}x{intr.height} image")
+    depth = from_ndarray(view.depth, f"{field}.depth", dtypes=("float32", "uint16"),
+                         shape=(intr.height, intr.width), allow_nonfinite=True)
+    z = float(depth[v, u]) / (1000.0 if depth.dtype == np.uint16 else 1.0)
+    if not np.isfinite(z) or z <= 0:
+        raise InvalidArgumentError.single(field, f"no depth at pixel ({u}, {v})")
+    cam = np.array([(u - intr.cx) * z / intr.fx, (v - intr.cy) * z / intr.fy, z])
+    T = pose_to_matrix(view.camera_to_world, f"{field}.camera_to_world")
+    return T[:3, :3] @ cam + T[:3, 3]
+
+
+def select_instances(request: grasp_pb2.PlanGraspRequest, scene: perception_pb2.PerceiveResponse,
+                     points_m: np.ndarray, instance_ids: np.ndarray) -> list[int]:
+    """Instance ids to grasp: the requested one (by id or pixel) or every instance."""
+    known = [i.instance_id for i in scene.instances]
+    kind = request.target.WhichOneof("target") if request.HasField("target") else None
+    if kind == "instance_id":
+        if request.target.instance_id not in known:
+            raise InvalidArgumentError.single(
+                "target.instance_id", f"no instance {request.target.instance_id} in the scene "
+                f"(found {known})")
+        return [request.target.instance_id]
+    if kind == "pixel":
+        px = request.target.pixel
+        if px.view_index >= len(request.views):
+            raise InvalidArgumentError.single("target.pixel.view_index",
+                                              f"only {len(request.views)} views")
+        p = pixel_point(request.views[px.view_index], px.u, px.v, "target.pixel")
+        d = np.linalg.norm(points_m - p, axis=1)
+        nearest = int(np.argmin(d))
+        inst = int(instance_ids[nearest])
+        if d[nearest] > 0.01 or inst == 0:
+            raise InvalidArgumentError.single(
+                "target.pixel", "the pixel lies on the table or background, not on an object")
+        return [inst]
+    return known
+
+
+def slice_interface(scene: perception_pb2.PerceiveResponse, points_m: np.ndarray,
+                    normals: np.ndarray, instance_ids: np.ndarray, targets: list[int],
+                    ) -> types_pb2.GraspInterface:
+    """The grasp interface of the target instances: their points, normals and CGRs."""
+    on_target = np.isin(instance_ids, targets)
+    iface = types_pb2.GraspInterface()
+    iface.object.points_m.CopyFrom(to_ndarray(points_m[on_target], "float32"))
+    iface.object.normals.CopyFrom(to_ndarray(normals[on_target], "float32"))
+    iface.object.instance_id = targets[0] if len(targets) == 1 else 0
+    c = scene.cgrs
+    if not is_set(c.widths_m):
+        return iface
+    cgr_inst = from_ndarray(c.instance_ids, "perception.cgrs.instance_ids", dtypes=("int32",))
+    keep = np.isin(cgr_inst, targets)
+    for name in ("contact_points_m", "approaches", "baselines", "widths_m",
+                 "contact_probabilities", "instance_ids", "point_indices"):
+        arr = from_ndarray(getattr(c, name), f"perception.cgrs.{name}")
+        getattr(iface.cgrs, name).CopyFrom(to_ndarray(arr[keep]))
+    return iface

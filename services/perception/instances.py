@@ -1,0 +1,107 @@
+"""Instances: table plane by RANSAC, then Euclidean clustering of what stands on it; or
+client masks lifted onto the cloud."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from services.perception.views import RgbdView
+
+
+@dataclass
+class Plane:
+    normal: np.ndarray  # [3] unit, pointing up (toward the objects)
+    offset: float  # n . x + offset = 0
+
+    def height(self, points: np.ndarray) -> np.ndarray:
+        return points @ self.normal + self.offset
+
+
+def fit_table_plane(points: np.ndarray, threshold_m: float = 0.004, iterations: int = 256,
+                    max_tilt_deg: float = 20.0, seed: int = 0) -> Plane | None:
+    """RANSAC for the dominant near-horizontal plane; all hypotheses scored in one batch."""
+    if len(points) < 3:
+        return None
+    rng = np.random.default_rng(seed)
+    sample = points if len(points) <= 4000 else points[rng.choice(len(points), 4000, False)]
+    tri = sample[rng.integers(0, len(sample), size=(iterations, 3))]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > 1e-9
+    n = n[ok] / norm[ok, None]
+    n *= np.sign(n[:, 2:3] + 1e-12)  # up
+    ok_tilt = n[:, 2] >= np.cos(np.radians(max_tilt_deg))
+    n, p0 = n[ok_tilt], tri[ok][ok_tilt, 0]
+    if len(n) == 0:
+        return None
+    d = -np.sum(n * p0, axis=1)
+    inliers = np.abs(sample @ n.T + d) < threshold_m  # [S, H]
+    best = int(np.argmax(inliers.sum(axis=0)))
+    # Least-squares refinement on the best hypothesis' inliers over the full cloud.
+    mask = np.abs(points @ n[best] + d[best]) < threshold_m
+    inl = points[mask]
+    centroid = inl.mean(axis=0)
+    _, _, vt = np.linalg.svd(inl - centroid, full_matrices=False)
+    normal = vt[2] * np.sign(vt[2, 2] + 1e-12)
+    return Plane(normal, float(-normal @ centroid))
+
+
+def euclidean_clusters(points: np.ndarray, radius_m: float = 0.008, min_points: int = 30,
+                       ) -> np.ndarray:
+    """Connected components of the radius graph; ids 1..K by size, 0 = too small."""
+    if len(points) == 0:
+        return np.zeros(0, np.int32)
+    pairs = cKDTree(points).query_pairs(radius_m, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
+                       shape=(len(points), len(points)))
+    _, labels = connected_components(graph, directed=False)
+    counts = np.bincount(labels)
+    order = np.argsort(-counts, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    ids = (rank[labels] + 1).astype(np.int32)
+    ids[counts[labels] < min_points] = 0
+    return ids
+
+
+def segment_instances(points: np.ndarray, is_table: np.ndarray, plane: Plane | None,
+                      table_clearance_m: float = 0.006, radius_m: float = 0.008,
+                      min_points: int = 30) -> np.ndarray:
+    """Instance id per point (0 = table/background): clusters of what stands on the table."""
+    above = ~is_table
+    if plane is not None:
+        above &= plane.height(points) > table_clearance_m
+    ids = np.zeros(len(points), np.int32)
+    ids[above] = euclidean_clusters(points[above], radius_m, min_points)
+    return ids
+
+
+def lift_masks(points: np.ndarray, views: list[RgbdView], depth_tolerance_m: float = 0.01,
+               ) -> np.ndarray:
+    """Per-point instance id by majority vote of the client masks of the views that see it."""
+    ids = [v.instance_mask for v in views if v.instance_mask is not None]
+    if not ids:
+        return np.zeros(len(points), np.int32)
+    max_id = int(max(int(m.max()) for m in ids))
+    votes = np.zeros((len(points), max_id + 1), np.int32)
+    for v in views:
+        if v.instance_mask is None:
+            continue
+        T_cw = np.linalg.inv(v.T_world_camera)
+        cam = points @ T_cw[:3, :3].T + T_cw[:3, 3]
+        z = cam[:, 2]
+        h, w = v.shape
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.round(v.K[0, 0] * cam[:, 0] / z + v.K[0, 2]).astype(np.int64)
+            r = np.round(v.K[1, 1] * cam[:, 1] / z + v.K[1, 2]).astype(np.int64)
+        ok = (z > 0) & (u >= 0) & (u < w) & (r >= 0) & (r < h)
+        idx = np.flatnonzero(ok)
+        seen = np.abs(v.depth_m[r[idx], u[idx]] - z[idx]) < depth_tolerance_m
+        idx = idx[seen]
+        np.add.at(votes, (idx, v.instance_mask[r[idx], u[idx]].astype(np.int64)), 1)
+    return np.argmax(votes, axis=1).astype(np.int32)

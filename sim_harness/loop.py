@@ -1,0 +1,234 @@
+"""The harness as a robot: render views -> ``POST /v1/grasps`` through the SDK -> execute top-1.
+
+Ground truth only judges the outcome (which body the grasp was on, whether it was lifted).
+Any oracle *input* (a ground-truth cloud, ground-truth CGRs) is named in ``oracle`` of every
+record and summary that used it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adavlg.client import AdavlgError, GraspClient, PlanResult, camera_view, cgr_array
+from sim_harness.cameras import Frame, render
+from sim_harness.execution import (
+    ExecutionOptions,
+    ExecutionResult,
+    GraspCommand,
+    HandAsset,
+    LoadedHand,
+    execute_grasp,
+)
+from sim_harness.geometry import point_mesh_distance
+from sim_harness.scenes import Scene, generate_scene, load_scene_world
+from sim_harness.world import World
+
+ORACLE_GT_CLOUD = "ground_truth_object_cloud"
+ORACLE_GT_CGRS = "ground_truth_cgrs"
+FAILURE_CATEGORIES = ("no_candidate", "collision", "slip", "missed_target")
+
+
+@dataclass
+class TrialRecord:
+    hand: str
+    split: str
+    level: str
+    scene_seed: int
+    mode: str
+    outcome: str  # success / no_candidate / initial_collision / dropped / no_contact
+    grasp_type: str = ""
+    score: float = 0.0
+    candidates: int = 0
+    target_kind: str = ""
+    lift_height_m: float = 0.0
+    plan_ms: float = 0.0
+    stage_ms: dict[str, float] = field(default_factory=dict)
+    oracle: list[str] = field(default_factory=list)
+    request_id: str = ""
+    image: str = ""
+
+    @property
+    def failure_category(self) -> str:
+        return {"no_candidate": "no_candidate", "initial_collision": "collision",
+                "dropped": "slip", "no_contact": "missed_target"}.get(self.outcome, "")
+
+
+def views_from_frames(frames: list[Frame]) -> list[Any]:
+    return [camera_view(np.where(f.depth_m > 0, f.depth_m, np.nan), f.camera.intrinsics.K,
+                        f.camera.T_world_camera, rgb=f.rgb, camera_id=f.camera.name)
+            for f in frames]
+
+
+def target_body(world: World, contact_point_m: np.ndarray) -> int:
+    """The object whose ground-truth surface is nearest to the grasp's contact (evaluation)."""
+    best, best_d = -1, np.inf
+    for body in world.object_ids:
+        mesh, _ = world.object_mesh_world(body)
+        d = float(point_mesh_distance(contact_point_m[None], mesh)[0])
+        if d < best_d:
+            best, best_d = body, d
+    return best
+
+
+def oracle_interface(world: World, body: int, spacing_points: int = 3000,
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Ground-truth surface samples and normals of one object (an oracle input)."""
+    mesh, _ = world.object_mesh_world(body)
+    pts, faces = mesh.sample(spacing_points, return_index=True, seed=0)
+    return np.asarray(pts, np.float32), np.asarray(mesh.face_normals[faces], np.float32)
+
+
+def draw_grasp_png(world: World, asset: HandAsset, command: GraspCommand, frames: list[Frame],
+                   path: Path) -> None:
+    """Scene from two cameras with the hand placed at the chosen grasp, side by side."""
+    from PIL import Image
+
+    hand = LoadedHand(world.client_id, asset, command, ExecutionOptions())
+    try:
+        hand.teleport(command.T_world_base)
+        hand.set_joints(command.q_grasp)
+        shots = [render(world.client_id, f.camera).rgb for f in (frames[0], frames[-1])]
+    finally:
+        hand.remove()
+    Image.fromarray(np.concatenate(shots, axis=1)).save(path)
+
+
+def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str = "cluttered",
+              image_dir: Path | None = None) -> TrialRecord:
+    world = load_scene_world(scene)
+    rec = TrialRecord(asset.name, scene.split, scene.level, scene.seed, mode, "no_candidate")
+    try:
+        frames = [render(world.client_id, c) for c in scene.cameras]
+        t0 = time.perf_counter()
+        if mode == "cluttered":
+            result = client.plan(views_from_frames(frames), asset.name, max_candidates=64)
+        elif mode == "oracle_interface":
+            # Oracle: ground-truth cloud of the object nearest the workspace centre, CGRs from
+            # the product sampler run on it. Flagged in every output.
+            rec.oracle = [ORACLE_GT_CLOUD, ORACLE_GT_CGRS]
+            result = _oracle_plan(client, world, asset.name)
+        else:
+            raise ValueError(f"unknown mode {mode}")
+        rec.plan_ms = (time.perf_counter() - t0) * 1000
+        rec.stage_ms = result.stage_ms
+        rec.request_id = result.request_id
+        rec.candidates = len(result)
+        if not len(result):
+            return rec
+        g = result.grasps[0]
+        command = GraspCommand.from_proto(g)
+        rec.grasp_type, rec.score = g.grasp_type, float(g.score)
+        contact = np.array([g.source.contact_point_m.x, g.source.contact_point_m.y,
+                            g.source.contact_point_m.z])
+        body = target_body(world, contact)
+        rec.target_kind = world.objects[body].spec.kind
+        if image_dir is not None:
+            image_dir.mkdir(parents=True, exist_ok=True)
+            path = image_dir / f"{asset.name}_{scene.level}_{scene.seed}.png"
+            draw_grasp_png(world, asset, command, frames, path)
+            rec.image = str(path)
+        obstacles = [world.table_id, world.plane_id, *(b for b in world.object_ids if b != body)]
+        outcome: ExecutionResult = execute_grasp(world.client_id, asset, command, body, obstacles)
+        rec.outcome, rec.lift_height_m = outcome.outcome, outcome.lift_height_m
+        return rec
+    finally:
+        world.close()
+
+
+def _oracle_plan(client: GraspClient, world: World, hand: str) -> PlanResult:
+    from services.perception.cgr import sample_antipodal_cgrs
+
+    centre = np.array([0.0, 0.0])
+    body = min(world.object_ids,
+               key=lambda b: float(np.linalg.norm(world.pose(b).position_m[:2] - centre)))
+    pts, nrm = oracle_interface(world, body)
+    cg = sample_antipodal_cgrs(pts, nrm, np.ones(len(pts), np.int32))
+    scene_pts = np.concatenate([oracle_interface(world, b)[0] for b in world.object_ids])
+    return client.plan_interface(
+        hand, pts, cgr_array(cg.contact_points_m, cg.approaches, cg.baselines, cg.widths_m,
+                             cg.probabilities),
+        object_normals=nrm, scene_points_m=scene_pts, table_z_m=world.table.top_z_m,
+        max_candidates=64)
+
+
+def summarise(records: list[TrialRecord]) -> dict[str, Any]:
+    n = len(records)
+    wins = sum(r.outcome == "success" for r in records)
+    failures = Counter(r.failure_category for r in records if r.outcome != "success")
+    first = records[0] if records else None
+    return {
+        "hand": first.hand if first else "", "level": first.level if first else "",
+        "split": first.split if first else "", "mode": first.mode if first else "",
+        "scenes": len({r.scene_seed for r in records}), "trials": n,
+        "success_rate": wins / n if n else 0.0,
+        "failures": {c: failures.get(c, 0) for c in FAILURE_CATEGORIES},
+        "oracle": sorted({o for r in records for o in r.oracle}),
+        "plan_ms_p50": float(np.median([r.plan_ms for r in records])) if n else 0.0,
+    }
+
+
+def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, scenes: int,
+                      seed: int, mode: str = "cluttered", image_dir: Path | None = None,
+                      records_path: Path | None = None) -> tuple[dict[str, Any], list[TrialRecord]]:
+    """``scenes`` scenes with seeds seed, seed+1, ...; one top-1 trial each; progress on stderr.
+
+    Records are appended to ``records_path`` as JSON lines and reused when the run resumes.
+    """
+    asset = HandAsset.from_api(client.get_hand(hand))
+    done: dict[int, TrialRecord] = {}
+    if records_path is not None and records_path.exists():
+        for line in records_path.read_text().splitlines():
+            r = json.loads(line)
+            if (r["hand"], r["split"], r["level"], r["mode"]) == (hand, split, level, mode):
+                done[r["scene_seed"]] = TrialRecord(**r)
+    records: list[TrialRecord] = []
+    t0 = time.monotonic()
+    for i in range(scenes):
+        s = seed + i
+        rec = done.get(s)
+        if rec is None:
+            scene = generate_scene(split, level, s)
+            try:
+                rec = run_trial(client, asset, scene, mode=mode, image_dir=image_dir)
+            except AdavlgError as exc:
+                rec = TrialRecord(hand, split, level, s, mode, "no_candidate",
+                                  request_id=exc.request_id)
+            if records_path is not None:
+                records_path.parent.mkdir(parents=True, exist_ok=True)
+                with records_path.open("a") as f:
+                    f.write(json.dumps(asdict(rec)) + "\n")
+        records.append(rec)
+        wins = sum(r.outcome == "success" for r in records)
+        print(f"\r  {hand:<9} {level:<7} {i + 1:>3}/{scenes}  success {wins / len(records):6.1%}"
+              f"  last {rec.outcome:<17} {time.monotonic() - t0:6.0f} s", end="",
+              file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    return summarise(records), records
+
+
+def table_markdown(rows: list[dict[str, Any]], title: str) -> str:
+    hands = sorted({r["hand"] for r in rows})
+    levels = [lv for lv in ("dense", "random", "loose") if any(r["level"] == lv for r in rows)]
+    by = {(r["hand"], r["level"]): r for r in rows}
+    lines = [f"### {title}", "", "| hand | " + " | ".join(levels) + " | mean |",
+             "|---|" + "---|" * (len(levels) + 1)]
+    for h in hands:
+        vals = [by[(h, lv)]["success_rate"] for lv in levels if (h, lv) in by]
+        cells = [f"{by[(h, lv)]['success_rate']:.1%} ({by[(h, lv)]['trials']})"
+                 if (h, lv) in by else "–" for lv in levels]
+        lines.append(f"| {h} | " + " | ".join(cells) + f" | {np.mean(vals):.1%} |")
+    fails = Counter()
+    for r in rows:
+        fails.update(r["failures"])
+    lines += ["", "Failures: " + ", ".join(f"{k} {fails.get(k, 0)}" for k in FAILURE_CATEGORIES),
+              ""]
+    return "\n".join(lines)
+
