@@ -57,7 +57,7 @@ def wait_serving(child: Child, timeout_s: float) -> None:
         try:
             if probe.check(target, GRPC_SERVICE_NAMES[child.name], timeout_s=0.5) == "SERVING":
                 return
-        except Exception:  # noqa: BLE001 - not listening yet
+        except Exception:
             pass
         time.sleep(0.1)
     raise LaunchError(f"{child.name} not SERVING on {target} after {timeout_s:.0f} s; "

@@ -32,7 +32,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     """`adavlg up` with every service, torn down by SIGTERM after the session."""
     log_dir = tmp_path_factory.mktemp("stack-logs")
     hands_dir = tmp_path_factory.mktemp("user-hands")
-    env = stack_env(log_dir, ADAVLG_GATEWAY_MAX_BODY_BYTES=str(1024 * 1024),
+    env = stack_env(log_dir, ADAVLG_GATEWAY_MAX_BODY_BYTES=str(8 * 1024 * 1024),
                     ADAVLG_HANDS_DIR=str(hands_dir))
     proc = spawn(["-m", "services.cli", "up", "--timeout", "120"], env, log_dir / "launcher.log")
     url = env["ADAVLG_GATEWAY_URL"]

@@ -57,7 +57,7 @@ class EfficientNetLite0Backbone:
         self.input_scale = input_scale
         self.proj = _projection(40 + 112, FEATURE_DIM)
 
-    @torch.inference_mode()
+    @torch.no_grad()
     def __call__(self, rgb_uint8: np.ndarray) -> torch.Tensor:
         x = torch.from_numpy(np.ascontiguousarray(rgb_uint8)).permute(0, 3, 1, 2).float()
         if self.input_scale != 1.0:
@@ -90,7 +90,7 @@ class TorchScriptBackbone:
         self.proj = _projection(int(probe.shape[1]), FEATURE_DIM)
         self.dim = FEATURE_DIM
 
-    @torch.inference_mode()
+    @torch.no_grad()
     def __call__(self, rgb_uint8: np.ndarray) -> torch.Tensor:
         x = torch.from_numpy(np.ascontiguousarray(rgb_uint8)).permute(0, 3, 1, 2).float() / 255
         if self.input_scale != 1.0:

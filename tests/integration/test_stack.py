@@ -71,7 +71,7 @@ def test_malformed_ndarray_is_invalid_argument_naming_the_field(stack: Stack) ->
 
 
 def test_oversized_http_body_is_413_problem_json(stack: Stack) -> None:
-    resp = httpx.post(f"{stack.http_url}/v1/grasps", content=b"0" * (2 * 1024 * 1024),
+    resp = httpx.post(f"{stack.http_url}/v1/grasps", content=b"0" * (9 * 1024 * 1024),
                       headers={"content-type": "application/json"}, timeout=10)
     assert resp.status_code == 413
     assert resp.headers["content-type"] == "application/problem+json"
