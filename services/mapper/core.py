@@ -1,0 +1,447 @@
+"""Grasp mapper core (base policy stage 1): CGRs + hand -> candidate hand poses.
+
+Pure numpy; no gRPC. For each CGR a = (p_c, v_a, v_b, p, w):
+
+* World PCF (paper eq. base_world_pcf): ``wT_pcf = [v_b, v_a x v_b, v_a | p_c + w/2 v_b]``.
+  p_c is the contact on side A, v_b the closing direction from side A toward side B.
+* For each allowed grasp type tau with w in its range: ``T_world_base = wT_pcf bT_pcf(w,tau)^-1``
+  and ``q = q*(w, tau)`` from the hand's lookup table (eq. base_hand_pose_from_pcf).
+* Depth offsets d (default 5 values in [0, 0.05] m): the hand is translated by ``+d v_a``,
+  i.e. along the approach, deeper onto the object. d = 0 puts the PCF (the fingers' contact
+  plane) on the CGR contact; larger d pushes the palm toward the object, so the contacts
+  land d further along the approach than p_c.
+* The pre-grasp pose is the grasp pose moved back by ``pregrasp_offset_m`` along -v_a.
+* Collision filter: the hand's collision spheres (interpolated from the lookup table) are
+  tested against a narrow-band distance field of the scene cloud and against the table
+  plane. The object being grasped is part of the scene cloud and the fingers touch it by
+  design, so a sphere only counts as colliding when scene points penetrate it deeper than
+  ``collision_margin_m`` (default 4 mm), i.e. distance(centre, cloud) < radius - margin.
+  The distance field is a voxel grid (``voxel_size_m``, 6 mm) that stores, per voxel, the
+  nearest occupied voxel's representative point (the mean of the cloud points in it, which
+  lies on the surface for locally flat patches); a query returns the exact distance to that
+  point. It can overestimate the true distance by up to about voxel_size * sqrt(3) when the
+  nearest point sits in another voxel, typically far less (median error < 1.5 mm on
+  surface clouds, see the unit tests). Table: a sphere collides when its centre lies less than
+  ``radius - table_margin_m`` above the plane. When a table is given, cloud points within
+  ``table_point_band_m`` of it are dropped from the field (the plane test covers them).
+* Approach cone: keep a CGR when ``angle(v_a, approach_cone_axis) <= max angle``. The hand
+  moves along v_a, so "never from below the table" is axis = (0, 0, -1) (moving down) with
+  max angle pi/2 (any approach that does not move upward).
+
+Everything is vectorised over CGRs x depths x spheres; the only Python loop is over grasp
+types (and a short loop over voxel-neighbourhood offsets when building the distance field).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from services.hands.model import HandModel
+
+UNIT_TOLERANCE = 1e-3  # |norm - 1| allowed for approach/baseline
+ORTHO_TOLERANCE = 0.1  # |v_a . v_b| allowed (about 84 deg minimum angle)
+
+
+class MapperInputError(ValueError):
+    """Invalid mapper input; ``field`` is the path of the offending input, e.g.
+    ``cgrs[3].approach``."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.message = message
+
+
+@dataclass
+class CGRs:
+    """Contact grasp representations (paper eq. base_cgr_definition), world frame."""
+
+    contact_point_m: np.ndarray  # [N, 3]
+    approach: np.ndarray  # [N, 3] unit, palm -> object
+    baseline: np.ndarray  # [N, 3] unit, closing direction (side A -> side B)
+    width_m: np.ndarray  # [N]
+    probability: np.ndarray  # [N] in [0, 1]
+
+    def __len__(self) -> int:
+        return int(np.asarray(self.width_m).shape[0])
+
+
+@dataclass
+class MapperConstraints:
+    allowed_grasp_types: list[str] | None = None  # None: all types of the hand
+    width_range_m: tuple[float, float] | None = None  # CGR width filter
+    approach_cone_axis: np.ndarray | None = None  # unit, world frame
+    approach_cone_max_angle_rad: float = np.pi / 2
+    max_candidates: int | None = None
+
+
+@dataclass
+class MapperOptions:
+    depths_m: np.ndarray = field(default_factory=lambda: np.linspace(0.0, 0.05, 5))
+    collision_margin_m: float = 0.004
+    voxel_size_m: float = 0.006
+    table_margin_m: float = 0.0
+    table_point_band_m: float = 0.005
+    pregrasp_offset_m: float = 0.10
+    check_collisions: bool = True
+
+
+@dataclass
+class MappedGrasps:
+    """Candidates sorted by score (descending), K rows."""
+
+    hand: str
+    joint_names: list[str]
+    grasp_type_names: list[str]  # per hand type index
+    cgr_index: np.ndarray  # [K] int
+    grasp_type_index: np.ndarray  # [K] int
+    depth_m: np.ndarray  # [K]
+    T_world_base: np.ndarray  # [K, 4, 4]
+    T_world_pregrasp: np.ndarray  # [K, 4, 4]
+    q_full: np.ndarray  # [K, n]
+    score: np.ndarray  # [K] (= CGR probability)
+    generated: int  # (cgr, type, depth) with the CGR width inside the type's range
+    rejected_constraints: int  # of those, removed by request constraints
+    rejected_collision: int  # of the rest, removed by scene/table collision
+    truncated: int  # valid candidates dropped by max_candidates
+
+    def __len__(self) -> int:
+        return int(self.cgr_index.shape[0])
+
+
+# ---------------------------------------------------------------------- validation
+
+
+def _as_array(x: object, name: str, shape_tail: tuple[int, ...]) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise MapperInputError(name, "must be numeric") from exc
+    if a.ndim != 1 + len(shape_tail) or a.shape[1:] != shape_tail:
+        want = "[N" + "".join(f", {s}" for s in shape_tail) + "]"
+        raise MapperInputError(name, f"expected shape {want}, got {list(a.shape)}")
+    return a
+
+
+def _first_bad(mask: np.ndarray) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+def validate_cgrs(cgrs: CGRs) -> tuple[np.ndarray, ...]:
+    p = _as_array(cgrs.contact_point_m, "cgrs.contact_point_m", (3,))
+    va = _as_array(cgrs.approach, "cgrs.approach", (3,))
+    vb = _as_array(cgrs.baseline, "cgrs.baseline", (3,))
+    w = _as_array(cgrs.width_m, "cgrs.width_m", ())
+    pr = _as_array(cgrs.probability, "cgrs.probability", ())
+    n = p.shape[0]
+    for name, a in (("approach", va), ("baseline", vb), ("width_m", w), ("probability", pr)):
+        if a.shape[0] != n:
+            raise MapperInputError(f"cgrs.{name}", f"has {a.shape[0]} rows, contact_point_m {n}")
+    for name, a in (
+        ("contact_point_m", p),
+        ("approach", va),
+        ("baseline", vb),
+        ("width_m", w),
+        ("probability", pr),
+    ):
+        bad = ~np.isfinite(a.reshape(n, -1)).all(axis=1)
+        if bad.any():
+            raise MapperInputError(f"cgrs[{_first_bad(bad)}].{name}", "contains NaN or inf")
+    for name, a in (("approach", va), ("baseline", vb)):
+        bad = np.abs(np.linalg.norm(a, axis=1) - 1.0) > UNIT_TOLERANCE
+        if bad.any():
+            i = _first_bad(bad)
+            raise MapperInputError(
+                f"cgrs[{i}].{name}", f"must be a unit vector (norm {np.linalg.norm(a[i]):.4f})"
+            )
+    bad = np.abs(np.sum(va * vb, axis=1)) > ORTHO_TOLERANCE
+    if bad.any():
+        raise MapperInputError(
+            f"cgrs[{_first_bad(bad)}].baseline",
+            "must be orthogonal to approach (|v_a . v_b| > 0.1)",
+        )
+    if (w < 0).any():
+        raise MapperInputError(f"cgrs[{_first_bad(w < 0)}].width_m", "must be >= 0")
+    bad = (pr < 0) | (pr > 1)
+    if bad.any():
+        raise MapperInputError(f"cgrs[{_first_bad(bad)}].probability", "must lie in [0, 1]")
+    # Re-orthogonalise the baseline so the world PCF is exactly a rotation.
+    vb = vb - np.sum(va * vb, axis=1, keepdims=True) * va
+    vb /= np.linalg.norm(vb, axis=1, keepdims=True)
+    va = va / np.linalg.norm(va, axis=1, keepdims=True)
+    return p, va, vb, w, pr
+
+
+def _table_plane(table: float | np.ndarray | None) -> np.ndarray | None:
+    """Plane (n, d) with n . x + d = 0 and n pointing to the free side, or None."""
+    if table is None:
+        return None
+    a = np.asarray(table, dtype=np.float64).ravel()
+    if a.size == 1:
+        if not np.isfinite(a[0]):
+            raise MapperInputError("table", "height must be finite")
+        return np.array([0.0, 0.0, 1.0, -a[0]])
+    if a.size != 4 or not np.isfinite(a).all():
+        raise MapperInputError("table", "expected a height or plane coefficients (a, b, c, d)")
+    norm = np.linalg.norm(a[:3])
+    if norm < 1e-9:
+        raise MapperInputError("table", "plane normal must be non-zero")
+    return a / norm
+
+
+# ---------------------------------------------------------------------- distance field
+
+
+class SceneDistanceField:
+    """Narrow-band voxel distance field of a point cloud (see module docstring)."""
+
+    def __init__(self, points: np.ndarray, voxel_size_m: float, band_m: float) -> None:
+        self.h = float(voxel_size_m)
+        pts = np.asarray(points, dtype=np.float64)
+        self.empty = pts.shape[0] == 0
+        if self.empty:
+            return
+        pad = band_m + 2 * self.h
+        self.origin = pts.min(axis=0) - pad
+        self.dims = np.ceil((pts.max(axis=0) + pad - self.origin) / self.h).astype(np.int64) + 1
+        vox = np.floor((pts - self.origin) / self.h).astype(np.int64)
+        strides = np.array([self.dims[1] * self.dims[2], self.dims[2], 1], dtype=np.int64)
+        flat = vox @ strides
+        occ, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+        rep = np.stack([np.bincount(inverse, weights=pts[:, k]) for k in range(3)], 1)
+        self.rep = (rep / counts[:, None]).astype(np.float32)
+        # Offsets sorted by length: the first occupied voxel to reach a voxel is (up to the
+        # voxel quantisation) its nearest, so one gather/scatter per offset suffices and no
+        # per-element distances are computed while building.
+        r_vox = int(np.ceil(band_m / self.h + 0.87))
+        rng = np.arange(-r_vox, r_vox + 1)
+        offs = np.stack(np.meshgrid(rng, rng, rng, indexing="ij"), -1).reshape(-1, 3)
+        length = np.linalg.norm(offs, axis=1) * self.h
+        keep = length <= band_m + 0.87 * self.h
+        offs, length = offs[keep], length[keep]
+        order = np.argsort(length, kind="stable")
+        offs, length = offs[order], length[order]
+        size = int(np.prod(self.dims))
+        best = np.full(size, np.inf, dtype=np.float32)
+        self.nearest = np.full(size, -1, dtype=np.int32)
+        ids = np.arange(len(occ), dtype=np.int32)
+        for o, d in zip(offs @ strides, length, strict=True):
+            target = occ + int(o)
+            free = self.nearest[target] < 0
+            t = target[free]
+            self.nearest[t] = ids[free]
+            best[t] = d
+        self.best = best
+        self.strides32 = strides.astype(np.int32)
+        self.dims32 = self.dims.astype(np.int32)
+        self.origin32 = self.origin.astype(np.float32)
+        self.inv_h = np.float32(1.0 / self.h)
+
+    def distance(self, centres: np.ndarray) -> np.ndarray:
+        """Distance estimate from each centre [..., 3] to the cloud; inf outside the band."""
+        shape = centres.shape[:-1]
+        if self.empty:
+            return np.full(shape, np.inf, dtype=np.float32)
+        c = centres.reshape(-1, 3).astype(np.float32)
+        nid = self.nearest[self._flat_index(c)]
+        has = nid >= 0
+        out = np.full(c.shape[0], np.inf, dtype=np.float32)
+        out[has] = np.linalg.norm(c[has] - self.rep[nid[has]], axis=1)
+        return out.reshape(shape)
+
+    def _flat_index(self, c: np.ndarray) -> np.ndarray:
+        # Clipping is exact: the padding keeps border voxels outside the band (nearest = -1).
+        vox = ((c - self.origin32) * self.inv_h).astype(np.int32)
+        np.clip(vox, 0, self.dims32 - 1, out=vox)
+        return vox @ self.strides32
+
+    def collides(
+        self, c0: np.ndarray, shift: np.ndarray, threshold_m: np.ndarray, chunk: int = 16
+    ) -> np.ndarray:
+        """For candidates with sphere centres ``c0[k] + shift[k]`` (c0 [K, S, 3], shift
+        [K, 3]), True where any sphere s has cloud distance < threshold_m[s].
+
+        Spheres are tested in chunks, largest first, and candidates already rejected are
+        skipped; a sphere whose voxel lies farther than threshold + h sqrt(3) (voxel-centre
+        metric) from every occupied voxel is free without touching the representative points."""
+        K, S = c0.shape[:2]
+        hit = np.zeros(K, dtype=bool)
+        if self.empty or K == 0:
+            return hit
+        order = np.argsort(-threshold_m, kind="stable")
+        slack = np.float32(1.74 * self.h)
+        for s0 in range(0, S, chunk):
+            alive = np.flatnonzero(~hit)
+            if alive.size == 0:
+                break
+            sel = order[s0 : s0 + chunk]
+            c = (c0[alive][:, sel] + shift[alive][:, None]).reshape(-1, 3)
+            flat = self._flat_index(c)
+            thr = np.broadcast_to(threshold_m[sel], (alive.size, sel.size)).ravel()
+            near = np.flatnonzero(self.best[flat] < thr + slack)
+            if near.size == 0:
+                continue
+            nid = self.nearest[flat[near]]
+            d = np.linalg.norm(c[near] - self.rep[nid], axis=1)
+            bad = near[d < thr[near]] // sel.size
+            hit[alive[bad]] = True
+        return hit
+
+
+# ---------------------------------------------------------------------- mapping
+
+
+def world_pcf(p: np.ndarray, va: np.ndarray, vb: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """wT_pcf [N, 4, 4] = [v_b, v_a x v_b, v_a | p_c + w/2 v_b] (paper eq. base_world_pcf)."""
+    T = np.zeros((p.shape[0], 4, 4))
+    T[:, :3, 0] = vb
+    T[:, :3, 1] = np.cross(va, vb)
+    T[:, :3, 2] = va
+    T[:, :3, 3] = p + 0.5 * w[:, None] * vb
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def _invert_rigid(T: np.ndarray) -> np.ndarray:
+    out = np.zeros_like(T)
+    Rt = np.swapaxes(T[:, :3, :3], 1, 2)
+    out[:, :3, :3] = Rt
+    out[:, :3, 3] = -np.einsum("nij,nj->ni", Rt, T[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def map_grasps(
+    cgrs: CGRs,
+    hand: HandModel,
+    scene_cloud_m: np.ndarray | None = None,
+    table: float | np.ndarray | None = None,
+    constraints: MapperConstraints | None = None,
+    options: MapperOptions | None = None,
+) -> MappedGrasps:
+    """Map CGRs to candidate hand grasps (T_world_base, q_full) for ``hand``."""
+    cons = constraints or MapperConstraints()
+    opt = options or MapperOptions()
+    p, va, vb, w, prob = validate_cgrs(cgrs)
+    n_cgr = p.shape[0]
+    plane = _table_plane(table)
+    depths = np.asarray(opt.depths_m, dtype=np.float64).ravel()
+    if depths.size == 0 or not np.isfinite(depths).all():
+        raise MapperInputError("options.depths_m", "must be a non-empty finite list")
+    type_names = hand.grasp_type_names
+    allowed = np.ones(len(type_names), dtype=bool)
+    if cons.allowed_grasp_types is not None:
+        for i, name in enumerate(cons.allowed_grasp_types):
+            if name not in type_names:
+                raise MapperInputError(
+                    f"constraints.allowed_grasp_types[{i}]",
+                    f"hand '{hand.name}' has no grasp type '{name}'",
+                )
+        allowed = np.isin(type_names, list(cons.allowed_grasp_types))
+    cgr_ok = np.ones(n_cgr, dtype=bool)
+    if cons.width_range_m is not None:
+        lo, hi = cons.width_range_m
+        if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+            raise MapperInputError("constraints.width_range_m", "need finite min <= max")
+        cgr_ok &= (w >= lo) & (w <= hi)
+    if cons.approach_cone_axis is not None:
+        axis = np.asarray(cons.approach_cone_axis, dtype=np.float64).ravel()
+        if axis.shape != (3,) or not np.isfinite(axis).all() or np.linalg.norm(axis) < 1e-9:
+            raise MapperInputError("constraints.approach_cone_axis", "must be a non-zero 3-vector")
+        axis = axis / np.linalg.norm(axis)
+        cgr_ok &= va @ axis >= np.cos(cons.approach_cone_max_angle_rad) - 1e-12
+    if cons.max_candidates is not None and cons.max_candidates < 0:
+        raise MapperInputError("constraints.max_candidates", "must be >= 0")
+
+    field_ = None
+    if opt.check_collisions and scene_cloud_m is not None:
+        cloud = np.asarray(scene_cloud_m, dtype=np.float64)
+        if cloud.ndim != 2 or cloud.shape[1] != 3:
+            raise MapperInputError(
+                "scene_cloud_m", f"expected shape [M, 3], got {list(cloud.shape)}"
+            )
+        bad = ~np.isfinite(cloud).all(axis=1)
+        if bad.any():
+            raise MapperInputError(f"scene_cloud_m[{_first_bad(bad)}]", "contains NaN or inf")
+        if plane is not None:
+            cloud = cloud[cloud @ plane[:3] + plane[3] > opt.table_point_band_m]
+        band = float(hand.sphere_radius_m.max()) - opt.collision_margin_m
+        field_ = SceneDistanceField(cloud.astype(np.float32), opt.voxel_size_m, max(band, 0.0))
+    check_table = opt.check_collisions and plane is not None
+    T_w_pcf = world_pcf(p, va, vb, w)
+    radii = hand.sphere_radius_m.astype(np.float32)
+    ranges = hand.width_ranges_m
+    n_depth = depths.size
+
+    parts: list[tuple[np.ndarray, ...]] = []
+    generated = rejected_cons = rejected_coll = 0
+    for t in range(len(type_names)):
+        in_range = (w >= ranges[t, 0]) & (w <= ranges[t, 1])
+        generated += int(in_range.sum()) * n_depth
+        keep = in_range & cgr_ok & allowed[t]
+        rejected_cons += int((in_range & ~keep).sum()) * n_depth
+        idx = np.flatnonzero(keep)
+        if idx.size == 0:
+            continue
+        q, T_b_pcf = hand.lookup(np.full(idx.size, t), w[idx])
+        T_w_b0 = T_w_pcf[idx] @ _invert_rigid(T_b_pcf)  # [n, 4, 4] at depth 0
+        shift = depths[None, :, None] * va[idx][:, None, :]  # [n, D, 3] (+d along v_a)
+        ok = np.ones((idx.size, n_depth), dtype=bool)
+        if field_ is not None or check_table:
+            c_base = hand.lookup_spheres(np.full(idx.size, t), w[idx])  # [n, S, 3]
+            R = T_w_b0[:, :3, :3].astype(np.float32)
+            c0 = np.matmul(c_base, np.swapaxes(R, 1, 2)) + T_w_b0[:, None, :3, 3].astype(np.float32)
+            if check_table:
+                h0 = c0 @ plane[:3].astype(np.float32) + np.float32(plane[3])  # [n, S]
+                dh = shift @ plane[:3]  # [n, D]
+                lowest = (h0 - radii)[:, None, :] + dh[:, :, None].astype(np.float32)
+                ok &= (lowest >= -opt.table_margin_m).all(axis=2)
+            if field_ is not None:
+                alive_i, alive_d = np.nonzero(ok)
+                hit = field_.collides(
+                    c0[alive_i],
+                    shift[alive_i, alive_d].astype(np.float32),
+                    radii - np.float32(opt.collision_margin_m),
+                )
+                ok[alive_i[hit], alive_d[hit]] = False
+        rejected_coll += int((~ok).sum())
+        ci, di = np.nonzero(ok)
+        T = np.repeat(T_w_b0[:, None], n_depth, axis=1)
+        T[:, :, :3, 3] += shift
+        parts.append((idx[ci], np.full(ci.size, t), depths[di], T[ci, di], q[ci]))
+
+    if parts:
+        cgr_i, type_i, depth_m, T_sel, q_sel = (np.concatenate(a) for a in zip(*parts, strict=True))
+    else:
+        cgr_i = type_i = np.zeros(0, dtype=np.int64)
+        depth_m = np.zeros(0)
+        T_sel = np.zeros((0, 4, 4))
+        q_sel = np.zeros((0, len(hand.joint_names)))
+    score = prob[cgr_i]
+    # Sort by score desc; ties by CGR index, grasp type and depth for determinism.
+    order = np.lexsort((depth_m, type_i, cgr_i, -score))
+    truncated = 0
+    if cons.max_candidates is not None and order.size > cons.max_candidates:
+        truncated = order.size - cons.max_candidates
+        order = order[: cons.max_candidates]
+    T_sel = T_sel[order]
+    T_pre = T_sel.copy()
+    T_pre[:, :3, 3] -= opt.pregrasp_offset_m * va[cgr_i[order]]  # back along -v_a
+    return MappedGrasps(
+        hand=hand.name,
+        joint_names=list(hand.joint_names),
+        grasp_type_names=list(type_names),
+        cgr_index=cgr_i[order].astype(np.int64),
+        grasp_type_index=type_i[order].astype(np.int64),
+        depth_m=depth_m[order],
+        T_world_base=T_sel,
+        T_world_pregrasp=T_pre,
+        q_full=q_sel[order],
+        score=score[order],
+        generated=generated,
+        rejected_constraints=rejected_cons,
+        rejected_collision=rejected_coll,
+        truncated=truncated,
+    )
