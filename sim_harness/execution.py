@@ -18,6 +18,7 @@ spec from ``GET /v1/hands/{name}``.
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -228,7 +229,7 @@ def _lerp_poses(T0: np.ndarray, T1: np.ndarray, n: int) -> list[np.ndarray]:
 
 def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body: int,
                   obstacle_bodies: list[int], options: ExecutionOptions | None = None,
-                  ) -> ExecutionResult:
+                  after_hold: Callable[[], None] | None = None) -> ExecutionResult:
     """Run the whole protocol in world ``cid``; the hand is removed afterwards.
 
     ``obstacle_bodies`` are the table/plane and every non-target object: the open hand must
@@ -274,6 +275,8 @@ def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body
         for _ in range(steps(opts.hold_s)):
             hand.drive(T_lift, q_squeeze)
             p.stepSimulation(physicsClientId=cid)
+        if after_hold is not None:
+            after_hold()  # e.g. render the lifted object while the hand still holds it
         end_pos, end_orn = (np.array(v) for v in
                             p.getBasePositionAndOrientation(target_body, physicsClientId=cid))
         lift = float(end_pos[2] - start_pos[2])
