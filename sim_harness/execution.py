@@ -94,7 +94,7 @@ class ExecutionOptions:
     approach_s: float = 0.6
     close_s: float = 0.6
     squeeze_s: float = 0.3
-    squeeze_fraction: float = 0.25  # extra closing beyond the grasp joints, of (grasp - open)
+    squeeze_fraction: float = 1.0  # extra closing beyond the grasp joints, of (grasp - open)
     lift_m: float = 0.20
     lift_s: float = 1.0
     hold_s: float = 1.0

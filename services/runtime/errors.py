@@ -59,7 +59,16 @@ class RichStatus(grpc.Status):
 
 def to_rpc_status(exc: BaseException,
                   extra_metadata: tuple[tuple[str, str], ...] = ()) -> grpc.Status:
-    """Map a domain exception to a rich ``grpc.Status`` (BadRequest details for bad fields)."""
+    """Map a domain exception to a rich ``grpc.Status`` (BadRequest details for bad fields).
+
+    A backend's error (the gateway calling a service) passes through with its code, message
+    and details, so the client sees the field violations the backend found.
+    """
+    if isinstance(exc, grpc.aio.AioRpcError):
+        details = tuple((k, v) for k, v in (exc.trailing_metadata() or ())
+                        if k == "grpc-status-details-bin")
+        return RichStatus(exc.code(), exc.details() or exc.code().name,
+                          (*details, *extra_metadata))
     if isinstance(exc, InvalidArgumentError):
         detail = any_pb2.Any()
         detail.Pack(error_details_pb2.BadRequest(field_violations=[

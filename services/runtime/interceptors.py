@@ -36,6 +36,8 @@ def _request_id(metadata: tuple[tuple[str, Any], ...] | None) -> str:
 
 
 def _code_of(exc: BaseException) -> grpc.StatusCode:
+    if isinstance(exc, grpc.aio.AioRpcError):
+        return exc.code()
     if isinstance(exc, InvalidArgumentError):
         return grpc.StatusCode.INVALID_ARGUMENT
     if isinstance(exc, ServiceError):
@@ -91,7 +93,8 @@ class ObservabilityInterceptor(grpc.aio.ServerInterceptor):
             log("rpc", code=code.name, ms=round(elapsed * 1000, 2), error=detail)
             if exc is not None and not isinstance(exc, (grpc.aio.AbortError,
                                                         asyncio.CancelledError)):
-                if not isinstance(exc, (InvalidArgumentError, ServiceError)):
+                if not isinstance(exc, (InvalidArgumentError, ServiceError,
+                                        grpc.aio.AioRpcError)):
                     _log.exception("unhandled error in handler", exc_info=exc)
                 await context.abort_with_status(to_rpc_status(exc, ((REQUEST_ID_KEY, rid),)))
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from adavlg.client import AdavlgError, GraspClient, cgr_array
-from services.demo_jobs import BOX_SIZE_M, box_cgrs, box_surface
+from tests.boxes import BOX_SIZE_M, box_cgrs, box_surface
 from tests.conftest import Stack
 from tests.helpers import ROOT
 

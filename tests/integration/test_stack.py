@@ -45,9 +45,9 @@ def test_later_capability_is_unimplemented_with_a_reason(stack: Stack) -> None:
     with grpc.insecure_channel(stack.grpc_target("perception")) as ch:
         stub = perception_pb2_grpc.PerceptionServiceStub(ch)
         with pytest.raises(grpc.RpcError) as err:
-            stub.Perceive(perception_pb2.PerceiveRequest(), timeout=5)
+            stub.Ground(perception_pb2.GroundRequest(object_phrase="the mug"), timeout=5)
     assert err.value.code() == grpc.StatusCode.UNIMPLEMENTED
-    assert "spatial prior" in err.value.details()
+    assert "cognitive prior" in err.value.details()
 
 
 def _map_request(points: types_pb2.NdArray) -> mapper_pb2.MapRequest:
