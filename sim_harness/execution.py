@@ -100,6 +100,10 @@ class ExecutionOptions:
     hold_s: float = 1.0
     success_height_m: float = 0.10
     hand_friction: float = 1.0
+    # Soft fingertip pads resist twisting about the contact normal (the soft-finger contact
+    # model); PyBullet's point contacts need it as spinning friction or every off-centre pinch
+    # spins the object about the finger axis.
+    hand_spinning_friction: float = 0.05
     joint_force_nm: float = 5.0  # used where the URDF gives no effort limit
     base_force_n: float = 300.0
     collision_tolerance_m: float = 0.002
@@ -160,7 +164,7 @@ class LoadedHand:
                           for c in asset.couplings if c.follower in index and c.leader in index]
         for link in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
             p.changeDynamics(self.body, link, lateralFriction=opts.hand_friction,
-                             physicsClientId=cid)
+                             spinningFriction=opts.hand_spinning_friction, physicsClientId=cid)
         self.set_joints(command.q_preshape)
         self.teleport(command.T_world_pregrasp)
         T_com_link = np.linalg.inv(self.T_link_com)

@@ -86,6 +86,12 @@ class MapperOptions:
     table_point_band_m: float = 0.005
     pregrasp_offset_m: float = 0.10
     check_collisions: bool = True
+    # A hand must be able to open wider than the object before closing on it: CGRs wider than
+    # a type's max width minus this margin are not mapped to that type.
+    opening_margin_m: float = 0.01
+    # The preshape is the same type's table entry this much wider (capped at its range): the
+    # hand approaches open just enough and closes along its own synergy.
+    preshape_extra_width_m: float = 0.03
 
 
 @dataclass
@@ -101,6 +107,7 @@ class MappedGrasps:
     T_world_base: np.ndarray  # [K, 4, 4]
     T_world_pregrasp: np.ndarray  # [K, 4, 4]
     q_full: np.ndarray  # [K, n]
+    q_preshape: np.ndarray  # [K, n] open preshape the hand approaches with
     score: np.ndarray  # [K] (= CGR probability)
     generated: int  # (cgr, type, depth) with the CGR width inside the type's range
     rejected_constraints: int  # of those, removed by request constraints
@@ -378,7 +385,7 @@ def map_grasps(
     parts: list[tuple[np.ndarray, ...]] = []
     generated = rejected_cons = rejected_coll = 0
     for t in range(len(type_names)):
-        in_range = (w >= ranges[t, 0]) & (w <= ranges[t, 1])
+        in_range = (w >= ranges[t, 0]) & (w <= ranges[t, 1] - opt.opening_margin_m)
         generated += int(in_range.sum()) * n_depth
         keep = in_range & cgr_ok & allowed[t]
         rejected_cons += int((in_range & ~keep).sum()) * n_depth
@@ -388,40 +395,55 @@ def map_grasps(
         q, T_b_pcf = hand.lookup(np.full(idx.size, t), w[idx])
         T_w_b0 = T_w_pcf[idx] @ _invert_rigid(T_b_pcf)  # [n, 4, 4] at depth 0
         shift = depths[None, :, None] * va[idx][:, None, :]  # [n, D, 3] (+d along v_a)
+        w_open = np.minimum(w[idx] + opt.preshape_extra_width_m, ranges[t, 1])
+        q_open, _ = hand.lookup(np.full(idx.size, t), w_open)
         ok = np.ones((idx.size, n_depth), dtype=bool)
         if field_ is not None or check_table:
-            c_base = hand.lookup_spheres(np.full(idx.size, t), w[idx])  # [n, S, 3]
             R = T_w_b0[:, :3, :3].astype(np.float32)
-            c0 = np.matmul(c_base, np.swapaxes(R, 1, 2)) + T_w_b0[:, None, :3, 3].astype(np.float32)
-            if check_table:
-                h0 = c0 @ plane[:3].astype(np.float32) + np.float32(plane[3])  # [n, S]
-                dh = shift @ plane[:3]  # [n, D]
-                lowest = (h0 - radii)[:, None, :] + dh[:, :, None].astype(np.float32)
-                ok &= (lowest >= -opt.table_margin_m).all(axis=2)
-            if field_ is not None:
-                alive_i, alive_d = np.nonzero(ok)
-                hit = field_.collides(
-                    c0[alive_i],
-                    shift[alive_i, alive_d].astype(np.float32),
-                    radii - np.float32(opt.collision_margin_m),
-                )
-                ok[alive_i[hit], alive_d[hit]] = False
+            # Both the closed grasp and the open preshape (in which the hand arrives) at the
+            # grasp pose must clear the table and the scene.
+            # The closed grasp touches the object by design, hence the margin; the open hand
+            # must touch nothing.
+            for width, margin in ((w[idx], opt.collision_margin_m), (w_open, 0.0)):
+                c_base = hand.lookup_spheres(np.full(idx.size, t), width)  # [n, S, 3]
+                c0 = np.matmul(c_base, np.swapaxes(R, 1, 2)) + T_w_b0[:, None, :3, 3].astype(
+                    np.float32)
+                if check_table:
+                    h0 = c0 @ plane[:3].astype(np.float32) + np.float32(plane[3])  # [n, S]
+                    dh = shift @ plane[:3]  # [n, D]
+                    lowest = (h0 - radii)[:, None, :] + dh[:, :, None].astype(np.float32)
+                    ok &= (lowest >= -opt.table_margin_m).all(axis=2)
+                if field_ is not None:
+                    alive_i, alive_d = np.nonzero(ok)
+                    hit = field_.collides(
+                        c0[alive_i],
+                        shift[alive_i, alive_d].astype(np.float32),
+                        radii - np.float32(margin),
+                    )
+                    ok[alive_i[hit], alive_d[hit]] = False
         rejected_coll += int((~ok).sum())
         ci, di = np.nonzero(ok)
         T = np.repeat(T_w_b0[:, None], n_depth, axis=1)
         T[:, :, :3, 3] += shift
-        parts.append((idx[ci], np.full(ci.size, t), depths[di], T[ci, di], q[ci]))
+        parts.append((idx[ci], np.full(ci.size, t), depths[di], T[ci, di], q[ci], q_open[ci]))
 
     if parts:
-        cgr_i, type_i, depth_m, T_sel, q_sel = (np.concatenate(a) for a in zip(*parts, strict=True))
+        cgr_i, type_i, depth_m, T_sel, q_sel, q_open_sel = (
+            np.concatenate(a) for a in zip(*parts, strict=True))
     else:
         cgr_i = type_i = np.zeros(0, dtype=np.int64)
         depth_m = np.zeros(0)
         T_sel = np.zeros((0, 4, 4))
         q_sel = np.zeros((0, len(hand.joint_names)))
+        q_open_sel = q_sel.copy()
     score = prob[cgr_i]
-    # Sort by score desc; ties by CGR index, grasp type and depth for determinism.
-    order = np.lexsort((depth_m, type_i, cgr_i, -score))
+    # Sort by score desc; among equal scores the deeper grasp first (more finger overlap with
+    # the object, contacts further from its rim), then CGR index, width room and type.
+    # Between grasp types for the same CGR, prefer the one with the most room around the width
+    # (fingers that can both open past the object and squeeze further hold more reliably).
+    room = np.minimum(w[cgr_i] - ranges[type_i, 0], ranges[type_i, 1] - w[cgr_i]) if len(
+        cgr_i) else np.zeros(0)
+    order = np.lexsort((type_i, -np.round(room, 3), cgr_i, -depth_m, -score))
     truncated = 0
     if cons.max_candidates is not None and order.size > cons.max_candidates:
         truncated = order.size - cons.max_candidates
@@ -439,6 +461,7 @@ def map_grasps(
         T_world_base=T_sel,
         T_world_pregrasp=T_pre,
         q_full=q_sel[order],
+        q_preshape=q_open_sel[order],
         score=score[order],
         generated=generated,
         rejected_constraints=rejected_cons,

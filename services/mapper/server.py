@@ -118,18 +118,6 @@ def decode_constraints(request: pb.MapRequest, model: HandModel) -> MapperConstr
                              max_candidates=max_candidates)
 
 
-PRESHAPE_EXTRA_WIDTH_M = 0.03
-
-
-def preshape_joints(model: HandModel, type_index: np.ndarray, width_m: np.ndarray) -> np.ndarray:
-    """Open preshape per candidate: the same type's table entry a few cm wider (capped at the
-    type's range), so the hand approaches open just enough and closes along its own synergy."""
-    ranges = model.width_ranges_m[type_index]
-    wider = np.minimum(width_m + PRESHAPE_EXTRA_WIDTH_M, ranges[:, 1])
-    q, _ = model.lookup(type_index, wider)
-    return q
-
-
 def encode_grasps(mapped: MappedGrasps, cgrs: CGRs, model: HandModel,
                   instance_ids: np.ndarray) -> list[types_pb2.HandGrasp]:
     """One HandGrasp per candidate; rotations converted in one vectorised call."""
@@ -138,7 +126,6 @@ def encode_grasps(mapped: MappedGrasps, cgrs: CGRs, model: HandModel,
     t_base = mapped.T_world_base[:, :3, 3]
     t_pre = mapped.T_world_pregrasp[:, :3, 3]
     i = mapped.cgr_index
-    preshape = preshape_joints(model, mapped.grasp_type_index, np.asarray(cgrs.width_m)[i])
     p, va, vb = cgrs.contact_point_m[i], cgrs.approach[i], cgrs.baseline[i]
     w, prob = np.asarray(cgrs.width_m)[i], np.asarray(cgrs.probability)[i]
     out = []
@@ -151,7 +138,7 @@ def encode_grasps(mapped: MappedGrasps, cgrs: CGRs, model: HandModel,
                                          orientation=types_pb2.Quaternion(
                 x=q_pre[k, 0], y=q_pre[k, 1], z=q_pre[k, 2], w=q_pre[k, 3])),
             joint_names=mapped.joint_names, joint_positions=mapped.q_full[k].tolist(),
-            preshape_joint_positions=preshape[k].tolist(),
+            preshape_joint_positions=mapped.q_preshape[k].tolist(),
             depth_offset_m=float(mapped.depth_m[k]), score=float(mapped.score[k]),
             width_m=float(w[k]),
             source=types_pb2.ContactGrasp(

@@ -26,7 +26,8 @@ class CgrOptions:
     approaches_per_pair: int = 3
     max_approach_tilt_deg: float = 60.0  # from straight down, within the perpendicular plane
     clearance_radius_m: float = 0.02
-    min_probability: float = 0.2  # delta_c
+    lever_scale_m: float = 0.04  # lever arm at which the balance term halves
+    min_probability: float = 0.1  # delta_c
     max_cgrs: int = 1500
     seed: int = 0
 
@@ -126,7 +127,18 @@ def sample_antipodal_cgrs(points: np.ndarray, normals: np.ndarray, instance_ids:
                                return_length=True).reshape(len(seeds), k)
     clearance = 1.0 / (1.0 + nb / 10.0)
     upness = np.clip(-(approach @ up), 0, 1)  # prefer approaching from above
-    prob = quality[:, None] * clearance * (0.5 + 0.5 * upness)
+    # Gravity twists the object about the contact axis by its lever arm: the distance from the
+    # instance centroid (a centre-of-mass estimate) to the line through both contacts.
+    inst = instance_ids[seeds]
+    counts = np.bincount(instance_ids, minlength=inst.max() + 1).astype(np.float64)
+    centroid = np.stack([np.bincount(instance_ids, weights=pts[:, k],
+                                     minlength=len(counts)) for k in range(3)], 1)
+    centroid /= np.maximum(counts, 1)[:, None]
+    rel = centroid[inst] - centre
+    lever = np.linalg.norm(rel - np.sum(rel * baseline, axis=1, keepdims=True) * baseline,
+                           axis=1)
+    balance = 1.0 / (1.0 + (lever / opts.lever_scale_m) ** 2)
+    prob = quality[:, None] * clearance * (0.5 + 0.5 * upness) * balance[:, None]
     flat = prob.ravel()
     keep = np.flatnonzero(flat >= opts.min_probability)
     keep = keep[np.argsort(-flat[keep], kind="stable")][: opts.max_cgrs]
@@ -137,3 +149,68 @@ def sample_antipodal_cgrs(points: np.ndarray, normals: np.ndarray, instance_ids:
         probabilities=flat[keep].astype(np.float32),
         instance_ids=instance_ids[seeds[s]].astype(np.int32),
         point_indices=seeds[s].astype(np.int64))
+
+
+def sample_footprint_cgrs(points: np.ndarray, instance_ids: np.ndarray, table_z_m: float,
+                          options: CgrOptions | None = None, slice_m: float = 0.01,
+                          base_probability: float = 0.5) -> SceneCgrs:
+    """Top-down CGRs across each instance's footprint, for what the normals miss.
+
+    Flat and thin objects lying on the table (a spatula, a knife) show the cameras mostly
+    upward normals, so the normal-based sampler finds no opposing walls. Here each instance's
+    footprint is sliced along its principal axes; each slice gives a pinch across it: contacts
+    at its two extremes at mid-height, baseline across, approach straight down.
+    """
+    opts = options or CgrOptions()
+    out: list[tuple[np.ndarray, ...]] = []
+    for inst in np.unique(instance_ids[instance_ids > 0]).tolist():
+        idx = np.flatnonzero(instance_ids == inst)
+        pts = points[idx].astype(np.float64)
+        xy = pts[:, :2]
+        centre = xy.mean(axis=0)
+        _, _, vt = np.linalg.svd(xy - centre, full_matrices=False)
+        for along, across in ((vt[0], vt[1]), (vt[1], vt[0])):
+            s_along = (xy - centre) @ along
+            s_across = (xy - centre) @ across
+            bins = np.floor((s_along - s_along.min()) / slice_m).astype(np.int64)
+            nb = int(bins.max()) + 1
+            lo = np.full(nb, np.inf)
+            hi = np.full(nb, -np.inf)
+            top = np.full(nb, -np.inf)
+            np.minimum.at(lo, bins, s_across)
+            np.maximum.at(hi, bins, s_across)
+            np.maximum.at(top, bins, pts[:, 2])
+            count = np.bincount(bins, minlength=nb)
+            width = hi - lo
+            ok = (count >= 5) & (width >= opts.min_width_m) & (width <= opts.max_width_m)
+            if not ok.any():
+                continue
+            b = np.flatnonzero(ok)
+            mid_along = s_along.min() + (b + 0.5) * slice_m
+            z = table_z_m + 0.5 * (top[b] - table_z_m)
+            xy_c = centre + mid_along[:, None] * along + lo[b][:, None] * across
+            contact = np.column_stack([xy_c, z])
+            base = np.tile(np.append(across, 0.0), (len(b), 1))
+            # Slices near the footprint centre hold best (smaller torque when lifted).
+            centred = 1 - np.abs(mid_along) / (np.abs(s_along).max() + 1e-9)
+            prob = base_probability * (0.5 + 0.5 * centred)
+            out.append((contact, base, width[b], prob, np.full(len(b), inst)))
+    if not out:
+        return SceneCgrs.empty()
+    contact, base, width, prob, inst_ids = (np.concatenate(a) for a in zip(*out, strict=True))
+    approach = np.tile([0.0, 0.0, -1.0], (len(width), 1))
+    return SceneCgrs(contact.astype(np.float32), approach.astype(np.float32),
+                     base.astype(np.float32), width.astype(np.float32), prob.astype(np.float32),
+                     inst_ids.astype(np.int32), np.full(len(width), -1, np.int64))
+
+
+def merge_cgrs(parts: list[SceneCgrs], max_cgrs: int) -> SceneCgrs:
+    """Concatenate CGR sets and keep the ``max_cgrs`` most probable."""
+    keep = [p for p in parts if len(p)]
+    if not keep:
+        return SceneCgrs.empty()
+    fields = ("contact_points_m", "approaches", "baselines", "widths_m", "probabilities",
+              "instance_ids", "point_indices")
+    cat = {f: np.concatenate([getattr(p, f) for p in keep]) for f in fields}
+    order = np.argsort(-cat["probabilities"], kind="stable")[:max_cgrs]
+    return SceneCgrs(**{f: v[order] for f, v in cat.items()})

@@ -8,7 +8,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from services.perception.cgr import CgrOptions, SceneCgrs, sample_antipodal_cgrs
+from services.perception.cgr import (
+    CgrOptions,
+    SceneCgrs,
+    merge_cgrs,
+    sample_antipodal_cgrs,
+    sample_footprint_cgrs,
+)
 from services.perception.features import Backbone, ViewStack, feature_field
 from services.perception.fusion import DEFAULT_WORKSPACE_M, FusedCloud, fuse_views
 from services.perception.instances import lift_masks, segment_instances
@@ -92,7 +98,9 @@ def perceive(views: list[RgbdView], backbone: Backbone | None,
             f, _ = feature_field(torch.from_numpy(cloud.points_m), stack)
         descriptors = f.numpy().astype(np.float32)
         lap("features")
-    cgrs = sample_antipodal_cgrs(cloud.points_m, cloud.normals, ids, table_normal, opts.cgr)
+    cgrs = merge_cgrs([
+        sample_antipodal_cgrs(cloud.points_m, cloud.normals, ids, table_normal, opts.cgr),
+        sample_footprint_cgrs(cloud.points_m, ids, table_z, opts.cgr)], opts.cgr.max_cgrs)
     lap("cgrs")
     reason = "" if (ids > 0).any() else "no object above the table"
     return Scene(cloud, ids, summarise(pts, ids), descriptors, cgrs, table_normal, table_z,

@@ -12,7 +12,6 @@ import pytest
 
 from services.hands.registry import load_hand
 from services.mapper.core import CGRs, MapperConstraints, map_grasps
-from services.mapper.server import preshape_joints
 from sim_harness.execution import GraspCommand, HandAsset, execute_grasp
 
 # A pad-opposition type per hand that suits a top-down grasp of a 5 cm box.
@@ -50,8 +49,7 @@ def top_down_command(hand_name: str) -> tuple[HandAsset, GraspCommand]:
     k = int(np.argmax(mapped.depth_m))  # the deepest feasible depth holds best
     asset = HandAsset.from_api({"name": hand_name, "urdf": hand.urdf_text,
                                 "spec_yaml": hand.spec_text})
-    preshape = preshape_joints(hand, mapped.grasp_type_index[k:k + 1], np.array([w]))[0]
-    command = GraspCommand(grasp_type, hand.joint_names, mapped.q_full[k], preshape,
+    command = GraspCommand(grasp_type, hand.joint_names, mapped.q_full[k], mapped.q_preshape[k],
                            mapped.T_world_base[k], mapped.T_world_pregrasp[k])
     return asset, command
 
