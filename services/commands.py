@@ -61,11 +61,49 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return 0
     if args.bench_name == "clutter":
         return bench_clutter(args, out)
+    if args.bench_name == "type-priors":
+        return bench_type_priors(args, out)
     if args.bench_name == "e2e":
         from services.bench_e2e import run_e2e_bench
 
         return run_e2e_bench(out, repeats=args.repeats)
     raise SystemExit(f"unknown benchmark {args.bench_name}")
+
+
+def bench_type_priors(args: argparse.Namespace, out: Path) -> int:
+    """Per-type grasp reliability on training objects; feeds the pre-scorer ranking."""
+    from adavlg.client import GraspClient
+    from services.runtime.config import gateway_http_url, service_addr
+    from services.stack import running_stack
+    from sim_harness.calibrate import calibrate_hand, calibration_document
+
+    hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
+    seed = args.seed if args.seed < 1_000_000 else 0  # training scene seeds
+    results = {}
+    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
+                                           timeout_s=120) as client:
+        for hand in hands:
+            results[hand] = calibrate_hand(client, hand, args.scenes, seed,
+                                           level=args.level or "random")
+    doc = calibration_document(results, args.scenes, seed, run_provenance(),
+                               level=args.level or "random")
+    doc["command"] = " ".join(["adavlg", "bench", "type-priors", *args.argv_tail])
+    out.write_text(json.dumps(doc, indent=2) + "\n")
+    # The gateway's pre-scorer ranking reads the priors from its package.
+    from services.gateway.orchestrator import TYPE_PRIORS_PATH
+
+    TYPE_PRIORS_PATH.write_text(json.dumps(
+        {"source": str(out), "split": "train", "commit": doc["commit"],
+         "hands": {h: {"priors": d["priors"]} for h, d in doc["hands"].items()}},
+        indent=2) + "\n")
+    lines = ["| hand | type | trials | successes | prior |", "|---|---|---|---|---|"]
+    for h, d in doc["hands"].items():
+        for t, c in d["counts"].items():
+            lines.append(f"| {h} | {t} | {c['trials']} | {c['successes']} | "
+                         f"{d['priors'][t]:.2f} |")
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
 
 
 def bench_clutter(args: argparse.Namespace, out: Path) -> int:
@@ -118,7 +156,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_hands)
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
-    p.add_argument("bench_name", choices=["mapper", "clutter", "e2e"])
+    p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors"])
     p.add_argument("--out", default=None, help="result JSON (default docs/results/NAME.json)")
     p.add_argument("--hands", default=None, help="mapper: comma-separated hands")
     p.add_argument("--repeats", type=int, default=20)

@@ -6,7 +6,9 @@ Shared by the HTTP API and the gRPC ``GraspService``: both build a ``PlanGraspRe
 
 from __future__ import annotations
 
+import json
 import time
+from pathlib import Path
 
 import grpc
 
@@ -14,7 +16,7 @@ from adavlg.codecs import from_ndarray
 from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, scorer_pb2, types_pb2
 from services.gateway import compose
 from services.gateway.backends import Backends
-from services.runtime.config import env_float
+from services.runtime.config import env_float, env_str
 from services.runtime.errors import InvalidArgumentError, UnimplementedError
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 
@@ -22,6 +24,19 @@ _MODE_LATER = {
     grasp_pb2.GRASP_MODE_FUNCTIONAL: "mode 'functional' needs the cognitive prior (reasoner and "
                                      "grounding), which lands in a later issue",
 }
+
+
+TYPE_PRIORS_PATH = Path(__file__).with_name("type_priors.json")
+
+
+def load_type_priors(path: Path | None = None) -> dict[str, dict[str, float]]:
+    """Per-hand grasp-type priors written by `adavlg bench type-priors` (training split)."""
+    path = Path(env_str("ADAVLG_TYPE_PRIORS", str(path or TYPE_PRIORS_PATH)))
+    if not path.is_file():
+        return {}
+    doc = json.loads(path.read_text())
+    return {hand: {t: float(v) for t, v in d["priors"].items()}
+            for hand, d in doc.get("hands", {}).items()}
 
 
 class Deadline:
@@ -39,6 +54,7 @@ class GraspPlanner:
         self.backends = backends
         self.budget_s = env_float("ADAVLG_GATEWAY_TIMEOUT_S", 30.0)
         self.scorer_budget_s = env_float("ADAVLG_SCORER_TIMEOUT_S", 10.0)
+        self.type_priors = load_type_priors()
 
     @staticmethod
     def metadata() -> tuple[tuple[str, str], ...]:
@@ -127,6 +143,19 @@ class GraspPlanner:
         response.timings.stage_ms.update(stage_ms)
         return response
 
+    def _rank_without_scorer(self, hand: str, grasps: list[types_pb2.HandGrasp],
+                             ) -> tuple[int, list[types_pb2.HandGrasp]]:
+        """CGR probability x measured type prior when the hand has one, else CGR probability
+        (the mapper's own order)."""
+        priors = self.type_priors.get(hand)
+        if not priors:
+            return types_pb2.RANKING_CGR_PROBABILITY, grasps
+        for g in grasps:
+            g.score = g.score * priors.get(g.grasp_type, 0.5)
+        # Stable sort keeps the mapper's tie-breaks (depth, width room) among equal scores.
+        grasps.sort(key=lambda g: -g.score)
+        return types_pb2.RANKING_CGR_TYPE_PRIOR, grasps
+
     async def _rank(self, hand: str, obj: types_pb2.ObjectGeometry,
                     grasps: list[types_pb2.HandGrasp], deadline: Deadline,
                     ) -> tuple[int, list[types_pb2.HandGrasp]]:
@@ -141,7 +170,7 @@ class GraspPlanner:
         except grpc.aio.AioRpcError as exc:
             if exc.code() in (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
                               grpc.StatusCode.DEADLINE_EXCEEDED):
-                return types_pb2.RANKING_CGR_PROBABILITY, grasps
+                return self._rank_without_scorer(hand, grasps)
             raise
         beta = from_ndarray(scored.stability, "scorer.stability", shape=(len(grasps),))
         contacts = from_ndarray(scored.contact_counts, "scorer.contact_counts",

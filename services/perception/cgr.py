@@ -110,6 +110,9 @@ def sample_antipodal_cgrs(points: np.ndarray, normals: np.ndarray, instance_ids:
     ref = down - np.sum(baseline * down, axis=1, keepdims=True) * baseline
     degenerate = np.linalg.norm(ref, axis=1) < 0.3  # vertical baseline: approach sideways
     side = np.cross(baseline, up)
+    # A baseline parallel to "up" has no unique sideways direction: take any perpendicular.
+    flat = np.linalg.norm(side, axis=1) < 1e-6
+    side[flat] = np.cross(baseline[flat], np.array([1.0, 0.0, 0.0]))
     ref[degenerate] = side[degenerate]
     ref /= np.linalg.norm(ref, axis=1, keepdims=True)
     k = opts.approaches_per_pair

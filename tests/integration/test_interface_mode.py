@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from adavlg.client import AdavlgError, GraspClient, cgr_array
+from services.gateway.orchestrator import load_type_priors
 from tests.boxes import BOX_SIZE_M, box_cgrs, box_surface
 from tests.conftest import Stack
 from tests.helpers import ROOT
@@ -59,7 +60,10 @@ def test_interface_mode_returns_ranked_executable_grasps(stack: Stack, hand: str
     resp = httpx.post(f"{stack.http_url}/v1/grasps", json=_body(hand), timeout=60)
     assert resp.status_code == 200, resp.text
     body = resp.json()
-    assert body["ranking"] == "cgr_probability" and body["mode"] == "interface"
+    # No scorer model is served yet: CGR probability, times the hand's measured type prior
+    # when one was calibrated.
+    expected = "cgr_type_prior" if hand in load_type_priors() else "cgr_probability"
+    assert body["ranking"] == expected and body["mode"] == "interface"
     grasps = body["grasps"]
     assert grasps, body
     scores = [g["score"] for g in grasps]
@@ -98,7 +102,9 @@ def test_grpc_twin_plans_and_reports_field_violations(stack: Stack) -> None:
         res = client.plan_interface("dh3", points, cgr_array(c["p"], c["a"], c["b"], c["w"],
                                                               c["prob"]),
                                     object_normals=normals, table_z_m=0.0, max_candidates=20)
-        assert 0 < len(res) <= 20 and res.ranking == "cgr_probability"
+        assert 0 < len(res) <= 20
+        assert res.ranking == ("cgr_type_prior" if "dh3" in load_type_priors()
+                               else "cgr_probability")
         assert res.T_world_base.shape == (len(res), 4, 4)
         assert (res.T_world_base[:, 2, 3] > 0).all()  # hand base above the table
         bad_w = c["w"].copy()
@@ -121,3 +127,4 @@ def test_data_only_hand_is_served_without_code_change(stack: Stack) -> None:
     resp = httpx.post(f"{stack.http_url}/v1/grasps", json=_body(leap["name"]), timeout=60)
     assert resp.status_code == 200, resp.text
     assert resp.json()["grasps"]
+    assert resp.json()["ranking"] == "cgr_probability"  # no calibrated prior for a new hand

@@ -22,7 +22,8 @@ from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, types_pb2
 
 MAX_MESSAGE_BYTES = 64 * 1024 * 1024
 _RANKING = {types_pb2.RANKING_CGR_PROBABILITY: "cgr_probability",
-            types_pb2.RANKING_SCORER: "scorer", types_pb2.RANKING_UNSPECIFIED: "unspecified"}
+            types_pb2.RANKING_SCORER: "scorer", types_pb2.RANKING_UNSPECIFIED: "unspecified",
+            types_pb2.RANKING_CGR_TYPE_PRIOR: "cgr_type_prior"}
 
 
 class AdavlgError(RuntimeError):
@@ -81,7 +82,8 @@ class PlanResult:
             T_world_pregrasp=np.array(
                 [pose_to_matrix(g.pregrasp_pose) for g in gs]).reshape(-1, 4, 4),
             joint_names=list(gs[0].joint_names) if gs else [],
-            joint_positions=np.array([list(g.joint_positions) for g in gs]).reshape(-1, n_j),
+            joint_positions=np.array([list(g.joint_positions) for g in gs],
+                                     dtype=np.float64).reshape(len(gs), n_j),
             scores=np.array([g.score for g in gs]), widths_m=np.array([g.width_m for g in gs]),
             stage_ms=dict(r.timings.stage_ms), total_ms=r.timings.total_ms, grasps=gs,
             scene_id=r.scene_id, target_instance_id=r.target.instance_id,
