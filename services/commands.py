@@ -50,7 +50,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.bench_name == "mapper":
         from services.mapper.bench import run_mapper_bench, write_markdown
 
-        hands = args.hands.split(",") if args.hands else None
+        hands = args.hands.split(",") if args.hands else ["parallel", "dh3", "allegro",
+                                                           "inspire"]
         rows = run_mapper_bench(hands=hands, repeats=args.repeats)
         result = {"bench": "mapper", **run_provenance(),
                   "command": f"adavlg bench mapper --out {out}", "rows": rows}

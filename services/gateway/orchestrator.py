@@ -16,7 +16,7 @@ from adavlg.codecs import from_ndarray
 from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, scorer_pb2, types_pb2
 from services.gateway import compose
 from services.gateway.backends import Backends
-from services.runtime.config import env_float, env_str
+from services.runtime.config import env_float, env_int, env_str
 from services.runtime.errors import InvalidArgumentError, UnimplementedError
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 
@@ -55,6 +55,8 @@ class GraspPlanner:
         self.budget_s = env_float("ADAVLG_GATEWAY_TIMEOUT_S", 30.0)
         self.scorer_budget_s = env_float("ADAVLG_SCORER_TIMEOUT_S", 10.0)
         self.type_priors = load_type_priors()
+        self.candidate_pool = env_int("ADAVLG_GATEWAY_CANDIDATE_POOL", 512)
+        self.default_candidates = env_int("ADAVLG_GATEWAY_MAX_GRASPS", 64)
 
     @staticmethod
     def metadata() -> tuple[tuple[str, str], ...]:
@@ -124,6 +126,10 @@ class GraspPlanner:
         map_request = mapper_pb2.MapRequest(
             hand=request.hand, interface=interface, scene_points_m=scene_points_m,
             constraints=request.constraints)
+        # Rank a larger pool than the client asked for: the ranking below (scorer or type
+        # prior) reorders what the mapper sorted by CGR probability alone.
+        wanted = request.constraints.max_candidates or self.default_candidates
+        map_request.constraints.max_candidates = max(wanted, self.candidate_pool)
         if table_z_m is not None:
             map_request.table_z_m = table_z_m
         t0 = time.perf_counter()
@@ -135,6 +141,7 @@ class GraspPlanner:
         if grasps:
             t0 = time.perf_counter()
             ranking, grasps = await self._rank(request.hand, interface.object, grasps, deadline)
+            grasps = grasps[:wanted]
             stage_ms["scorer"] = (time.perf_counter() - t0) * 1000
         response = grasp_pb2.PlanGraspResponse(
             grasps=grasps, ranking=ranking, candidates_generated=mapped.stats.generated,
@@ -152,8 +159,9 @@ class GraspPlanner:
             return types_pb2.RANKING_CGR_PROBABILITY, grasps
         for g in grasps:
             g.score = g.score * priors.get(g.grasp_type, 0.5)
-        # Stable sort keeps the mapper's tie-breaks (depth, width room) among equal scores.
-        grasps.sort(key=lambda g: -g.score)
+        # Stable sort keeps the mapper's tie-breaks (depth, width room) among equal scores;
+        # shallower fallback grasps stay behind regular ones, as the mapper ordered them.
+        grasps.sort(key=lambda g: (g.depth_offset_m < 0, -g.score))
         return types_pb2.RANKING_CGR_TYPE_PRIOR, grasps
 
     async def _rank(self, hand: str, obj: types_pb2.ObjectGeometry,

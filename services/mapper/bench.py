@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from services.hands.registry import load_hand
-from services.mapper.core import CGRs, map_grasps
+from services.mapper.core import CGRs, MapperOptions, map_grasps
 
 SCENE_POINTS = 20_000
 
@@ -122,6 +122,10 @@ def synthetic_cgrs(rng: np.random.Generator, objects: list[dict], n: int) -> CGR
     return CGRs(p, va, vb, w, rng.uniform(0.1, 1.0, n))
 
 
+# The paper's setting: five depths over 0..0.05 m.
+PAPER = MapperOptions(depths_m=np.linspace(0.0, 0.05, 5))
+
+
 def run_mapper_bench(
     hands: list[str], sizes: tuple[int, ...] = (100, 1000, 5000), repeats: int = 7, seed: int = 0
 ) -> list[dict]:
@@ -135,11 +139,11 @@ def run_mapper_bench(
         hand.lookup_spheres(np.zeros(1, dtype=np.int64), np.zeros(1))  # build sphere table
         for n in sizes:
             cgrs = synthetic_cgrs(rng, objects, n)
-            map_grasps(cgrs, hand, scene_cloud_m=cloud, table=0.0)  # warm-up
+            map_grasps(cgrs, hand, scene_cloud_m=cloud, table=0.0, options=PAPER)  # warm-up
             times = []
             for _ in range(repeats):
                 t0 = time.perf_counter()
-                res = map_grasps(cgrs, hand, scene_cloud_m=cloud, table=0.0)
+                res = map_grasps(cgrs, hand, scene_cloud_m=cloud, table=0.0, options=PAPER)
                 times.append(time.perf_counter() - t0)
             ms = np.array(times) * 1e3
             rows.append(
@@ -154,3 +158,14 @@ def run_mapper_bench(
                 }
             )
     return rows
+
+
+def write_markdown(result: dict) -> str:
+    lines = ["### Mapper: CGRs x all types x 5 depths, collision filter on a 20k-point scene",
+             "", f"commit `{result['commit']}`, {result['cpus']} CPUs, `{result['command']}`",
+             "", "| hand | CGRs | candidates | p50 ms | p95 ms | candidates/s |",
+             "|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        lines.append(f"| {r['hand']} | {r['cgrs']} | {r['candidates']} | {r['p50_ms']:.1f} | "
+                     f"{r['p95_ms']:.1f} | {r['candidates_per_s']:,.0f} |")
+    return "\n".join(lines) + "\n"

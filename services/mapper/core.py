@@ -79,7 +79,15 @@ class MapperConstraints:
 
 @dataclass
 class MapperOptions:
-    depths_m: np.ndarray = field(default_factory=lambda: np.linspace(0.0, 0.05, 5))
+    # The paper's five depths 0..0.05 m along the approach, plus two shallower ones (contacts
+    # 1-2 cm higher on the object) so low objects can be pinched without the fingertips
+    # reaching the table; those rank after all regular ones.
+    depths_m: np.ndarray = field(default_factory=lambda: np.array(
+        [-0.02, -0.01, 0.0, 0.0125, 0.025, 0.0375, 0.05]))
+    # Contacts raised by a negative depth offset must still lie on the object's surface
+    # (within this), or the fingers would close on air above it (checked when the object
+    # cloud is given).
+    surface_tolerance_m: float = 0.006
     collision_margin_m: float = 0.004
     voxel_size_m: float = 0.006
     table_margin_m: float = 0.0
@@ -327,6 +335,7 @@ def map_grasps(
     table: float | np.ndarray | None = None,
     constraints: MapperConstraints | None = None,
     options: MapperOptions | None = None,
+    object_cloud_m: np.ndarray | None = None,
 ) -> MappedGrasps:
     """Map CGRs to candidate hand grasps (T_world_base, q_full) for ``hand``."""
     cons = constraints or MapperConstraints()
@@ -377,6 +386,12 @@ def map_grasps(
         band = float(hand.sphere_radius_m.max()) - opt.collision_margin_m
         field_ = SceneDistanceField(cloud.astype(np.float32), opt.voxel_size_m, max(band, 0.0))
     check_table = opt.check_collisions and plane is not None
+    object_field = None
+    if object_cloud_m is not None and len(object_cloud_m):
+        obj = np.asarray(object_cloud_m, dtype=np.float32)
+        if obj.ndim != 2 or obj.shape[1] != 3 or not np.isfinite(obj).all():
+            raise MapperInputError("object_cloud_m", "expected finite points of shape [N, 3]")
+        object_field = SceneDistanceField(obj, opt.voxel_size_m, opt.surface_tolerance_m)
     T_w_pcf = world_pcf(p, va, vb, w)
     radii = hand.sphere_radius_m.astype(np.float32)
     ranges = hand.width_ranges_m
@@ -421,6 +436,16 @@ def map_grasps(
                         radii - np.float32(margin),
                     )
                     ok[alive_i[hit], alive_d[hit]] = False
+        if object_field is not None:
+            # Both raised contacts of a shallower grasp must still touch the object.
+            c1 = p[idx][:, None, :] + shift  # [n, D, 3]
+            c2 = c1 + (w[idx, None] * vb[idx])[:, None, :]
+            on_surface = (object_field.distance(c1.astype(np.float32))
+                          < opt.surface_tolerance_m) & (
+                object_field.distance(c2.astype(np.float32)) < opt.surface_tolerance_m)
+            # Deeper offsets are the paper's: power grasps wrap the object and their contacts
+            # legitimately leave p_c's surface patch. Only the shallower ones are checked.
+            ok &= on_surface | (depths >= 0)[None, :]
         rejected_coll += int((~ok).sum())
         ci, di = np.nonzero(ok)
         T = np.repeat(T_w_b0[:, None], n_depth, axis=1)
@@ -443,7 +468,9 @@ def map_grasps(
     # (fingers that can both open past the object and squeeze further hold more reliably).
     room = np.minimum(w[cgr_i] - ranges[type_i, 0], ranges[type_i, 1] - w[cgr_i]) if len(
         cgr_i) else np.zeros(0)
-    order = np.lexsort((type_i, -np.round(room, 3), cgr_i, -depth_m, -score))
+    # Shallower grasps (negative depth) are a fallback for objects too low for the regular
+    # depths: they rank after every regular-depth candidate.
+    order = np.lexsort((type_i, -np.round(room, 3), cgr_i, -depth_m, -score, depth_m < 0))
     truncated = 0
     if cons.max_candidates is not None and order.size > cons.max_candidates:
         truncated = order.size - cons.max_candidates

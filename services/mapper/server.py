@@ -172,14 +172,15 @@ def run_map(request: pb.MapRequest) -> pb.MapResponse:
     options = MapperOptions()
     if request.depths_m:
         depths = np.asarray(request.depths_m)
-        if not np.isfinite(depths).all() or (depths < 0).any() or (depths > 0.2).any():
-            raise InvalidArgumentError.single("depths_m", "each depth must lie in [0, 0.2] m")
+        if not np.isfinite(depths).all() or (depths < -0.05).any() or (depths > 0.2).any():
+            raise InvalidArgumentError.single("depths_m", "each depth must lie in [-0.05, 0.2] m")
         options.depths_m = depths
     constraints = decode_constraints(request, model)
     decoded = time.perf_counter()
     try:
         mapped = map_grasps(cgrs, model, scene_cloud_m=scene, table=table,
-                            constraints=constraints, options=options)
+                            constraints=constraints, options=options,
+                            object_cloud_m=object_points)
     except MapperInputError as exc:
         raise InvalidArgumentError.single(f"interface.{exc.field}", exc.message) from exc
     mapped_at = time.perf_counter()

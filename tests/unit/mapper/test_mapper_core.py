@@ -8,12 +8,21 @@ import pytest
 from services.hands import load_hand
 from services.mapper.core import (
     CGRs,
+    MappedGrasps,
     MapperConstraints,
     MapperInputError,
     MapperOptions,
     SceneDistanceField,
-    map_grasps,
 )
+from services.mapper.core import map_grasps as _map_grasps
+
+# These tests pin the paper's setting: five depths over 0..0.05 m.
+PAPER = MapperOptions(depths_m=np.linspace(0.0, 0.05, 5))
+
+
+def map_grasps(*args, **kwargs) -> MappedGrasps:
+    kwargs.setdefault("options", PAPER)
+    return _map_grasps(*args, **kwargs)
 
 
 def _cgrs(n: int = 4, width_m: float = 0.04, approach=(0.0, 0.0, -1.0)) -> CGRs:
@@ -182,3 +191,17 @@ def test_invalid_constraints_and_cloud() -> None:
         map_grasps(_cgrs(), hand, scene_cloud_m=np.array([[0, 0, 0], [np.nan, 0, 0.0]]))
     with pytest.raises(MapperInputError, match=r"^table"):
         map_grasps(_cgrs(), hand, table=np.array([0.0, 0.0, 0.0, 1.0]))
+
+
+def test_depth_offsets_keep_contacts_on_the_object() -> None:
+    """A shallower grasp (negative depth) raises the contacts; above the object's top it must
+    be rejected, because the fingers would close on air."""
+    hand = load_hand("parallel")
+    g = np.mgrid[-0.02:0.0201:0.002, -0.02:0.0201:0.002, 0.0:0.0201:0.002].reshape(3, -1).T
+    shell = g[(np.abs(g[:, 0]) > 0.0199) | (np.abs(g[:, 1]) > 0.0199) | (g[:, 2] > 0.0199)]
+    cgrs = CGRs(np.array([[-0.02, 0.0, 0.012]]), np.array([[0.0, 0.0, -1.0]]),
+                np.array([[1.0, 0.0, 0.0]]), np.array([0.04]), np.array([1.0]))
+    opts = MapperOptions(depths_m=np.array([-0.03, -0.005, 0.0]))
+    res = map_grasps(cgrs, hand, options=opts, object_cloud_m=shell)
+    assert sorted(res.depth_m.tolist()) == [-0.005, 0.0]
+    assert res.rejected_collision == 1
