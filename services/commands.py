@@ -140,6 +140,9 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from sim_harness.cli import register as register_sim
+
+    register_sim(sub)
     p = sub.add_parser("demo", help="start the stack, check it, run the main job, stop it")
     p.add_argument("--out", default="docs/demo", help="directory for pictures and results")
     p.add_argument("--timeout", type=float, default=90.0, help="start-up budget, seconds")

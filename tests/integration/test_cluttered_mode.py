@@ -128,3 +128,35 @@ def test_bench_clutter_runs_end_to_end(stack: Stack, tmp_path) -> None:
         oracle, _ = run_clutter_bench(client, "parallel", "validation", "loose", 1, 10_300,
                                       mode="oracle_interface")
         assert ORACLE_GT_CLOUD in oracle["oracle"]
+
+
+def test_sim_cli_makes_a_scene_and_executes_a_planned_grasp(stack: Stack, tmp_path) -> None:
+    import subprocess
+    import sys
+
+    from sim_harness.scenes import Scene
+    from tests.helpers import ROOT
+
+    out = tmp_path / "scene"
+    run = subprocess.run([sys.executable, "-m", "services.cli", "sim", "scene", "--split",
+                          "validation", "--level", "loose", "--seed", "10205", "--out", str(out)],
+                         env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    cams = json.loads((out / "cameras.json").read_text())["cameras"]
+    assert len(cams) == 5 and (out / f"{cams[0]['name']}_depth.npy").exists()
+    scene = Scene.load(out / "scene.json")
+    world = load_scene_world(scene)
+    try:
+        frames = [render(world.client_id, c) for c in scene.cameras]
+    finally:
+        world.close()
+    body = {"hand": "parallel", "mode": "cluttered", "views": [_view_json(f) for f in frames]}
+    resp = httpx.post(f"{stack.http_url}/v1/grasps", json=body, timeout=60)
+    assert resp.status_code == 200 and resp.json()["grasps"]
+    (tmp_path / "grasp.json").write_text(resp.text)
+    run = subprocess.run([sys.executable, "-m", "services.cli", "sim", "execute", "--scene",
+                          str(out / "scene.json"), "--grasp", str(tmp_path / "grasp.json")],
+                         env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    result = json.loads(run.stdout)
+    assert result["outcome"] in {"success", "dropped", "no_contact", "initial_collision"}
+    assert run.returncode == (0 if result["outcome"] == "success" else 1)
