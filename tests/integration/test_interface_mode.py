@@ -66,13 +66,14 @@ def test_interface_mode_returns_ranked_executable_grasps(stack: Stack, hand: str
     assert body["ranking"] == expected and body["mode"] == "interface"
     grasps = body["grasps"]
     assert grasps, body
-    scores = [g["score"] for g in grasps]
-    assert scores == sorted(scores, reverse=True)
+    # Best first; shallower fallback grasps (negative depth) come after all regular ones.
+    keys = [(g["depth_offset_m"] < 0, -g["score"]) for g in grasps]
+    assert keys == sorted(keys)
     for g in grasps[:10]:
         T = np.array(g["T_world_base"])
         np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
         assert len(g["joint_positions"]) == len(g["joint_names"])
-        assert 0.0 <= g["depth_offset_m"] <= 0.05 + 1e-9
+        assert -0.02 - 1e-9 <= g["depth_offset_m"] <= 0.05 + 1e-9
         # Pre-grasp is 10 cm back along the approach.
         pre = np.array(g["pregrasp_pose"]["position_m"])
         approach = np.array(g["source"]["approach"])

@@ -61,7 +61,9 @@ def place_and_measure(hand: HandModel, type_index: int, width_m: float) -> Place
         cgrs,
         hand,
         constraints=MapperConstraints(allowed_grasp_types=[gt.name]),
-        options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False),
+        # Geometry across the type's whole range: no opening margin for this check.
+        options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False,
+                              opening_margin_m=0.0),
     )
     assert len(res) == 1, f"{gt.name} at {width_m}: mapper returned {len(res)} grasps"
     T, q = res.T_world_base[0], res.q_full[0]

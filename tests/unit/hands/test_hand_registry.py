@@ -9,7 +9,7 @@ import pytest
 
 from services.hands import HandSpecError, add_hand, list_hands, load_hand
 from services.hands.registry import clear_cache
-from services.mapper.core import CGRs, map_grasps
+from services.mapper.core import CGRs, MapperOptions, map_grasps
 
 LEAP = Path(__file__).resolve().parents[3] / "services" / "hands" / "examples" / "leap"
 
@@ -41,7 +41,8 @@ def test_add_leap_and_map(hands_dir: Path) -> None:
         w,
         np.linspace(0.2, 0.9, n),
     )
-    res = map_grasps(cgrs, hand)
+    res = map_grasps(cgrs, hand, options=MapperOptions(depths_m=np.linspace(0.0, 0.05, 5),
+                                                       opening_margin_m=0.0))
     assert len(res) == n * 2 * 5
     assert res.q_full.shape == (len(res), 16)
     with pytest.raises(HandSpecError, match="already exists"):
