@@ -29,16 +29,9 @@ import yaml
 
 from adavlg.codecs import matrix_to_quat_xyzw, pose_to_matrix, quat_xyzw_to_matrix
 from adavlg.v1 import types_pb2
+from services.hands.spec import Coupling  # the spec's own coupling record
 
 Outcome = Literal["success", "initial_collision", "no_contact", "dropped"]
-
-
-@dataclass(frozen=True)
-class Coupling:
-    follower: str
-    leader: str
-    ratio: float
-    offset: float
 
 
 @dataclass
