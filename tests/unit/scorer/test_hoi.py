@@ -1,0 +1,30 @@
+"""HOI extraction: contacts appear where the hand touches the object, on both closing sides."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.hands.registry import load_hand
+from services.mapper.core import CGRs, MapperConstraints, MapperOptions, map_grasps
+from services.scorer.hoi import extract_hoi
+from tests.boxes import box_surface
+
+
+def test_parallel_grasp_on_a_box_touches_both_faces_and_air_touches_nothing() -> None:
+    hand = load_hand("parallel")
+    size = np.array([0.04, 0.06, 0.08])
+    pts, nrm = box_surface(size, spacing_m=0.002)
+    cgr = CGRs(np.array([[-0.02, 0.0, 0.06]]), np.array([[0.0, 0.0, -1.0]]),
+               np.array([[1.0, 0.0, 0.0]]), np.array([0.04]), np.array([1.0]))
+    m = map_grasps(cgr, hand, constraints=MapperConstraints(),
+                   options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False))
+    T = np.concatenate([m.T_world_base, m.T_world_base])
+    T[1, 2, 3] += 0.2  # the same grasp 20 cm above the box
+    hoi = extract_hoi(hand, T, np.concatenate([m.q_full, m.q_full]), pts, nrm)
+    assert hoi.counts[0] > 10 and hoi.counts[1] == 0
+    contacts = hoi.features[0][hoi.mask[0]]
+    # Object normals of the contacts face the two fingers: +x and -x in the world.
+    n_world = contacts[:, 3:6] @ m.T_world_base[0][:3, :3].T
+    assert (n_world[:, 0] > 0.9).any() and (n_world[:, 0] < -0.9).any()
+    # Each contact's hand point is within delta_d of its object point.
+    assert np.linalg.norm(contacts[:, 0:3] - contacts[:, 6:9], axis=1).max() < 0.01
