@@ -9,6 +9,8 @@ import platform
 import subprocess
 from pathlib import Path
 
+import numpy as np
+
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from services.demo import run_demo
@@ -139,10 +141,97 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
+def cmd_scorer(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        raise SystemExit("adavlg scorer gen-data runs on Ray: pip install -e '.[datagen]'")
+    from services.scorer.datagen import gen_data
+
+    hands = args.hands.split(",")
+    out = Path(args.out or f"data/scorer/{args.split}")
+    stats = gen_data(out, hands, args.trials, args.per_shard, args.workers,
+                     args.address, args.seed, split=args.split)
+    print(json.dumps({"hands": hands, **stats}, indent=2))
+    return 0
+
+
+def cmd_scorer_train(args: argparse.Namespace) -> int:
+    """HOI from training records -> decision model weights + model card."""
+    import torch
+
+    from services.scorer.train import (
+        build_dataset,
+        evaluate,
+        load_records,
+        predict,
+        save_dataset,
+        train_model,
+    )
+
+    torch.set_num_threads(2)
+    records = load_records(Path(args.data))
+    ds = build_dataset(records)
+    save_dataset(ds, Path(args.data) / "hoi.npz")
+    hands = args.hands.split(",") if args.hands else sorted(set(ds.hands.tolist()))
+    keep = np.isin(ds.hands, hands)
+    model = train_model(ds.subset(keep), epochs=args.epochs, lr=args.lr)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(model.state_dict(), out)
+    train_rows = evaluate(predict(model, ds.features[keep], ds.mask[keep]), ds.subset(keep))
+    card = {"weights": str(out), "hands": hands, "data": args.data, "trials": int(keep.sum()),
+            "epochs": args.epochs, "lr": args.lr, **run_provenance(),
+            "train_fit": train_rows}
+    out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")
+    print(json.dumps(card, indent=2))
+    return 0
+
+
+def cmd_scorer_eval(args: argparse.Namespace) -> int:
+    import torch
+
+    from services.scorer.model import DecisionModel
+    from services.scorer.train import build_dataset, evaluate, load_records, predict
+
+    model = DecisionModel()
+    model.load_state_dict(torch.load(args.weights, weights_only=True))
+    model.eval()
+    ds = build_dataset(load_records(Path(args.data)))
+    rows = evaluate(predict(model, ds.features, ds.mask), ds)
+    print(json.dumps({"weights": args.weights, "data": args.data, "per_hand": rows}, indent=2))
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from sim_harness.cli import register as register_sim
 
     register_sim(sub)
+
+    p = sub.add_parser("scorer", help="decision-model data (and, as it lands, training)")
+    ss = p.add_subparsers(dest="scorer_command", required=True)
+    g = ss.add_parser("gen-data", help="trial-and-error data on training objects, on Ray")
+    g.add_argument("--trials", type=int, default=1000, help="trials per hand")
+    g.add_argument("--per-shard", type=int, default=40, help="trials per shard (one object)")
+    g.add_argument("--workers", type=int, default=2, help="local Ray workers")
+    g.add_argument("--address", default=None, help="Ray cluster address (default: local)")
+    g.add_argument("--hands", default="parallel,dh3,allegro,inspire")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--split", default="train", choices=["train", "validation", "heldout"],
+                   help="object split (train for training; the others only for evaluation)")
+    g.add_argument("--out", default=None, help="default data/scorer/<split>")
+    g.set_defaults(func=cmd_scorer)
+    t = ss.add_parser("train", help="train the decision model on training-split trials")
+    t.add_argument("--data", default="data/scorer/train")
+    t.add_argument("--hands", default=None, help="train on these hands only")
+    t.add_argument("--epochs", type=int, default=40)
+    t.add_argument("--lr", type=float, default=1e-3)
+    t.add_argument("--out", default="data/scorer/models/decision_model.pt")
+    t.set_defaults(func=cmd_scorer_train)
+    e = ss.add_parser("eval", help="accuracy and ROC-AUC per hand on a split's trials")
+    e.add_argument("--weights", default="data/scorer/models/decision_model_v0.pt")
+    e.add_argument("--data", default="data/scorer/validation")
+    e.set_defaults(func=cmd_scorer_eval)
     p = sub.add_parser("demo", help="start the stack, check it, run the main job, stop it")
     p.add_argument("--out", default="docs/demo", help="directory for pictures and results")
     p.add_argument("--timeout", type=float, default=90.0, help="start-up budget, seconds")

@@ -208,14 +208,14 @@ class LoadedHand:
         p.removeBody(self.body, physicsClientId=self.cid)
 
 
-def _interpolate(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+def smooth_steps(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
     s = (1 - np.cos(np.linspace(0, np.pi, n))) / 2  # smooth start and stop
     return a[None] + s[:, None] * (b - a)[None]
 
 
-def _lerp_poses(T0: np.ndarray, T1: np.ndarray, n: int) -> list[np.ndarray]:
+def interpolate_poses(T0: np.ndarray, T1: np.ndarray, n: int) -> list[np.ndarray]:
     # Translation interpolated; orientation kept from T1 (approach is a pure translation).
-    pos = _interpolate(T0[:3, 3], T1[:3, 3], n)
+    pos = smooth_steps(T0[:3, 3], T1[:3, 3], n)
     out = []
     for k in range(n):
         T = T1.copy()
@@ -251,22 +251,22 @@ def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body
         def steps(seconds: float) -> int:
             return max(round(seconds / opts.time_step_s), 1)
 
-        for T in _lerp_poses(command.T_world_pregrasp, command.T_world_base,
+        for T in interpolate_poses(command.T_world_pregrasp, command.T_world_base,
                              steps(opts.approach_s)):
             hand.drive(T, command.q_preshape)
             p.stepSimulation(physicsClientId=cid)
-        for q in _interpolate(command.q_preshape, command.q_grasp, steps(opts.close_s)):
+        for q in smooth_steps(command.q_preshape, command.q_grasp, steps(opts.close_s)):
             hand.drive(command.T_world_base, q)
             p.stepSimulation(physicsClientId=cid)
         q_squeeze = command.q_grasp + opts.squeeze_fraction * (command.q_grasp
                                                                - command.q_preshape)
-        for q in _interpolate(command.q_grasp, q_squeeze, steps(opts.squeeze_s)):
+        for q in smooth_steps(command.q_grasp, q_squeeze, steps(opts.squeeze_s)):
             hand.drive(command.T_world_base, q)
             p.stepSimulation(physicsClientId=cid)
         touched = hand.touching(target_body)
         T_lift = command.T_world_base.copy()
         T_lift[2, 3] += opts.lift_m
-        for T in _lerp_poses(command.T_world_base, T_lift, steps(opts.lift_s)):
+        for T in interpolate_poses(command.T_world_base, T_lift, steps(opts.lift_s)):
             hand.drive(T, q_squeeze)
             p.stepSimulation(physicsClientId=cid)
         for _ in range(steps(opts.hold_s)):

@@ -37,7 +37,7 @@ class HoiBatch:
 
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
                 object_points_m: np.ndarray, object_normals: np.ndarray,
-                delta_d_m: float = DELTA_D_M, max_contacts: int = 128,
+                delta_d_m: float = DELTA_D_M, max_contacts: int = 64,
                 tree: cKDTree | None = None) -> HoiBatch:
     """HOI of K candidates against one object cloud (world frame)."""
     T = np.asarray(T_world_base, np.float64)

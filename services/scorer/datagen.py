@@ -1,0 +1,141 @@
+"""Decision-model data by trial and error (`adavlg scorer gen-data`), sharded and resumable.
+
+A shard = one (hand, training object): the object is dropped on the table and settled,
+antipodal CGRs are sampled on its ground-truth surface (training data, not the product path),
+the mapper turns them into candidates of every grasp type, and up to ``per_shard`` of them,
+balanced across types, run the perturbation protocol. Each shard is a JSON-lines file of
+compact trial records; the HOI is recomputed from them (object spec + pose + grasp). Shards
+already on disk are skipped, so an interrupted run resumes. Runs on Ray: local by default, a
+cluster with ``--address``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+import zlib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class TrialRecord:
+    hand: str
+    object_kind: str
+    object_seed: int
+    object_position_m: list[float]
+    object_orientation_xyzw: list[float]
+    grasp_type: str
+    width_m: float
+    depth_m: float
+    T_world_base: list[list[float]]
+    q_full: list[float]
+    q_preshape: list[float]
+    label: int
+    translation_m: float
+    rotation_deg: float
+
+
+def balanced_order(type_index: np.ndarray, n_types: int, limit: int,
+                   rng: np.random.Generator) -> list[int]:
+    """Candidate indices round-robin over grasp types (random order within a type)."""
+    groups = [list(rng.permutation(np.flatnonzero(type_index == t))) for t in range(n_types)]
+    order: list[int] = []
+    while len(order) < limit and any(groups):
+        for g in groups:
+            if g and len(order) < limit:
+                order.append(int(g.pop()))
+    return order
+
+
+def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
+              split: str = "train") -> list[dict[str, Any]]:
+    """All trials of one shard; a pure function of its arguments (reproducible)."""
+    from services.hands.registry import load_hand
+    from services.mapper.core import CGRs, map_grasps
+    from services.perception.cgr import sample_antipodal_cgrs
+    from sim_harness.execution import GraspCommand, HandAsset
+    from sim_harness.objects import objects_for_split
+    from sim_harness.trials import perturbation_trial
+    from sim_harness.world import World
+
+    rng = np.random.default_rng([seed, shard, zlib.crc32(split.encode())])
+    spec = objects_for_split(split, rng, 1)[0]  # the generator refuses other splits' objects
+    hand = load_hand(hand_name)
+    asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
+    records: list[dict[str, Any]] = []
+    with World(seed=int(rng.integers(1 << 31))) as world:
+        yaw = rng.uniform(0, 2 * np.pi)
+        body = world.add_object(spec, (0.0, 0.0, 0.15),
+                                (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)))
+        world.settle()
+        pose = world.pose(body)
+        mesh, _ = world.object_mesh_world(body)
+        pts, faces = mesh.sample(4000, return_index=True, seed=int(rng.integers(1 << 31)))
+        nrm = mesh.face_normals[faces]
+        cg = sample_antipodal_cgrs(np.asarray(pts, np.float32), np.asarray(nrm, np.float32),
+                                   np.ones(len(pts), np.int32))
+        if not len(cg):
+            return records
+        mapped = map_grasps(CGRs(cg.contact_points_m, cg.approaches, cg.baselines,
+                                 cg.widths_m, cg.probabilities), hand,
+                            scene_cloud_m=np.asarray(pts), table=world.table.top_z_m)
+        for k in balanced_order(mapped.grasp_type_index, len(hand.grasp_type_names), per_shard,
+                                rng):
+            world.set_pose(body, pose.position_m, pose.orientation_xyzw)
+            command = GraspCommand(mapped.grasp_type_names[mapped.grasp_type_index[k]],
+                                   hand.joint_names, mapped.q_full[k], mapped.q_preshape[k],
+                                   mapped.T_world_base[k], mapped.T_world_pregrasp[k])
+            out = perturbation_trial(world.client_id, asset, command, body,
+                                     [world.table_id, world.plane_id])
+            records.append(asdict(TrialRecord(
+                hand_name, spec.kind, spec.seed, list(map(float, pose.position_m)),
+                list(map(float, pose.orientation_xyzw)), command.grasp_type,
+                float(cg.widths_m[mapped.cgr_index[k]]), float(mapped.depth_m[k]),
+                mapped.T_world_base[k].tolist(), mapped.q_full[k].tolist(),
+                mapped.q_preshape[k].tolist(), out.label, out.translation_m,
+                out.rotation_deg)))
+    return records
+
+
+def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, workers: int,
+             address: str | None, seed: int = 0, split: str = "train") -> dict[str, Any]:
+    """Run the shards of ``trials`` trials per hand on Ray; returns throughput figures."""
+    import ray
+
+    ray.init(address=address, num_cpus=None if address else workers,
+             include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+    remote = ray.remote(num_cpus=1)(run_shard)
+    shards_per_hand = max(1, -(-trials // per_shard))
+    todo = []
+    for hand in hands:
+        (out_dir / hand).mkdir(parents=True, exist_ok=True)
+        for s in range(shards_per_hand):
+            path = out_dir / hand / f"shard_{s:05d}.jsonl"
+            if not path.exists():  # resumable: finished shards stay
+                todo.append((hand, s, path))
+    pending = {remote.remote(h, s, per_shard, seed, split): (h, s, path)
+               for h, s, path in todo}
+    t0, done_trials, positives = time.monotonic(), 0, 0
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        _, _, path = pending.pop(ready[0])
+        records = ray.get(ready[0])
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+        tmp.rename(path)  # a shard appears whole or not at all
+        done_trials += len(records)
+        positives += sum(r["label"] for r in records)
+        rate = done_trials / max(time.monotonic() - t0, 1e-9)
+        print(f"\r  shards {len(todo) - len(pending)}/{len(todo)}  trials {done_trials}  "
+              f"positive {positives / max(done_trials, 1):5.1%}  {rate:5.2f} trials/s", end="",
+              file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    ray.shutdown()
+    elapsed = time.monotonic() - t0
+    return {"trials": done_trials, "positives": positives, "seconds": elapsed,
+            "trials_per_s": done_trials / max(elapsed, 1e-9), "shards": len(todo)}

@@ -1,0 +1,59 @@
+"""ScorerService: with configured weights it scores candidates; without, it says why not."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adavlg.codecs import InvalidArgumentError, from_ndarray, matrix_to_pose, to_ndarray
+from adavlg.v1 import scorer_pb2, types_pb2
+from services.hands.registry import load_hand
+from services.mapper.core import CGRs, MapperOptions, map_grasps
+from services.runtime.errors import UnimplementedError
+from services.scorer.server import ScorerServicer
+from tests.boxes import box_surface
+from tests.helpers import ROOT
+
+WEIGHTS = ROOT / "data" / "scorer" / "models" / "decision_model_v0.pt"
+
+
+def _request() -> scorer_pb2.ScoreRequest:
+    hand = load_hand("parallel")
+    pts, nrm = box_surface(np.array([0.04, 0.06, 0.08]), spacing_m=0.003)
+    cgr = CGRs(np.array([[-0.02, 0.0, 0.06]]), np.array([[0.0, 0.0, -1.0]]),
+               np.array([[1.0, 0.0, 0.0]]), np.array([0.04]), np.array([1.0]))
+    m = map_grasps(cgr, hand, options=MapperOptions(depths_m=np.array([0.0, 0.02])))
+    req = scorer_pb2.ScoreRequest(hand="parallel")
+    req.object.points_m.CopyFrom(to_ndarray(pts.astype(np.float32)))
+    req.object.normals.CopyFrom(to_ndarray(nrm.astype(np.float32)))
+    for T, q in zip(m.T_world_base, m.q_full, strict=True):
+        req.candidates.append(types_pb2.HandGrasp(
+            hand="parallel", base_pose=matrix_to_pose(T), joint_names=hand.joint_names,
+            joint_positions=q.tolist()))
+    return req
+
+
+def test_scores_candidates_with_configured_weights(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ADAVLG_SCORER_WEIGHTS", str(WEIGHTS))
+    servicer = ScorerServicer()
+    asyncio.run(servicer.load())
+    resp = servicer._score(_request())
+    beta = from_ndarray(resp.stability, "stability")
+    counts = from_ndarray(resp.contact_counts, "contact_counts")
+    assert beta.shape == (2,) and ((beta >= 0) & (beta <= 1)).all()
+    assert (counts > 0).all() and resp.model_version.startswith(Path(WEIGHTS).name)
+    bad = _request()
+    bad.candidates[0].joint_names[0] = "elbow"
+    with pytest.raises(InvalidArgumentError, match="elbow"):
+        servicer._score(bad)
+
+
+def test_without_weights_score_is_unimplemented(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("ADAVLG_SCORER_WEIGHTS", raising=False)
+    servicer = ScorerServicer()
+    asyncio.run(servicer.load())
+    with pytest.raises(UnimplementedError, match="ADAVLG_SCORER_WEIGHTS"):
+        asyncio.run(servicer.Score(_request(), None))  # type: ignore[arg-type]
