@@ -224,6 +224,29 @@ def interpolate_poses(T0: np.ndarray, T1: np.ndarray, n: int) -> list[np.ndarray
     return out
 
 
+def approach_and_close(hand: LoadedHand, command: GraspCommand, opts: ExecutionOptions,
+                       ) -> np.ndarray:
+    """Approach open from the pre-grasp, close to the grasp joints, squeeze; returns the
+    squeeze joint targets the hand keeps holding."""
+    cid = hand.cid
+
+    def steps(seconds: float) -> int:
+        return max(round(seconds / opts.time_step_s), 1)
+
+    for T in interpolate_poses(command.T_world_pregrasp, command.T_world_base,
+                               steps(opts.approach_s)):
+        hand.drive(T, command.q_preshape)
+        p.stepSimulation(physicsClientId=cid)
+    for q in smooth_steps(command.q_preshape, command.q_grasp, steps(opts.close_s)):
+        hand.drive(command.T_world_base, q)
+        p.stepSimulation(physicsClientId=cid)
+    q_squeeze = command.q_grasp + opts.squeeze_fraction * (command.q_grasp - command.q_preshape)
+    for q in smooth_steps(command.q_grasp, q_squeeze, steps(opts.squeeze_s)):
+        hand.drive(command.T_world_base, q)
+        p.stepSimulation(physicsClientId=cid)
+    return q_squeeze
+
+
 def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body: int,
                   obstacle_bodies: list[int], options: ExecutionOptions | None = None,
                   after_hold: Callable[[], None] | None = None) -> ExecutionResult:
@@ -251,18 +274,7 @@ def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body
         def steps(seconds: float) -> int:
             return max(round(seconds / opts.time_step_s), 1)
 
-        for T in interpolate_poses(command.T_world_pregrasp, command.T_world_base,
-                             steps(opts.approach_s)):
-            hand.drive(T, command.q_preshape)
-            p.stepSimulation(physicsClientId=cid)
-        for q in smooth_steps(command.q_preshape, command.q_grasp, steps(opts.close_s)):
-            hand.drive(command.T_world_base, q)
-            p.stepSimulation(physicsClientId=cid)
-        q_squeeze = command.q_grasp + opts.squeeze_fraction * (command.q_grasp
-                                                               - command.q_preshape)
-        for q in smooth_steps(command.q_grasp, q_squeeze, steps(opts.squeeze_s)):
-            hand.drive(command.T_world_base, q)
-            p.stepSimulation(physicsClientId=cid)
+        q_squeeze = approach_and_close(hand, command, opts)
         touched = hand.touching(target_body)
         T_lift = command.T_world_base.copy()
         T_lift[2, 3] += opts.lift_m

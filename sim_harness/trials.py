@@ -19,8 +19,8 @@ from sim_harness.execution import (
     GraspCommand,
     HandAsset,
     LoadedHand,
+    approach_and_close,
     interpolate_poses,
-    smooth_steps,
 )
 
 PERTURBATION_N = 0.5
@@ -58,18 +58,7 @@ def perturbation_trial(cid: int, asset: HandAsset, command: GraspCommand, obj: i
         def steps(seconds: float) -> int:
             return max(round(seconds / opts.time_step_s), 1)
 
-        for T in interpolate_poses(command.T_world_pregrasp, command.T_world_base,
-                             steps(opts.approach_s)):
-            hand.drive(T, command.q_preshape)
-            p.stepSimulation(physicsClientId=cid)
-        for q in smooth_steps(command.q_preshape, command.q_grasp, steps(opts.close_s)):
-            hand.drive(command.T_world_base, q)
-            p.stepSimulation(physicsClientId=cid)
-        q_squeeze = command.q_grasp + opts.squeeze_fraction * (command.q_grasp
-                                                               - command.q_preshape)
-        for q in smooth_steps(command.q_grasp, q_squeeze, steps(opts.squeeze_s)):
-            hand.drive(command.T_world_base, q)
-            p.stepSimulation(physicsClientId=cid)
+        q_squeeze = approach_and_close(hand, command, opts)
         T_up = command.T_world_base.copy()
         T_up[2, 3] += 0.05  # off the table, so the table cannot hold the object
         for T in interpolate_poses(command.T_world_base, T_up, steps(0.4)):
