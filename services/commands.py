@@ -66,6 +66,21 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return bench_clutter(args, out)
     if args.bench_name == "type-priors":
         return bench_type_priors(args, out)
+    if args.bench_name == "scorer":
+        import torch
+
+        from services.scorer.bench import markdown, run_scorer_bench, write
+
+        torch.set_num_threads(2)
+        weights = Path(args.weights)
+        result = {"bench": "scorer", **run_provenance(), "weights": str(weights),
+                  "command": " ".join(["adavlg", "bench", "scorer", *args.argv_tail]),
+                  **run_scorer_bench(weights, Path(args.data)),
+                  "not_measured": ["single-hand models", "leave-one-hand-out",
+                                   "cgr_probability baseline (not in the trial records yet)"]}
+        write(result, out)
+        print(markdown(result))
+        return 0
     if args.bench_name == "e2e":
         from services.bench_e2e import run_e2e_bench
 
@@ -249,7 +264,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_hands)
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
-    p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors"])
+    p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors", "scorer"])
+    p.add_argument("--weights", default="data/scorer/models/decision_model_v0.pt",
+                   help="scorer: decision model weights")
+    p.add_argument("--data", default="data/scorer", help="scorer: root of <split>/ trial shards")
     p.add_argument("--out", default=None, help="result JSON (default docs/results/NAME.json)")
     p.add_argument("--hands", default=None, help="mapper: comma-separated hands")
     p.add_argument("--repeats", type=int, default=20)

@@ -53,10 +53,13 @@ def run_scorer_bench(weights: Path, data_root: Path, splits: tuple[str, ...] = (
 
 
 def markdown(result: dict[str, Any]) -> str:
-    lines = ["| hand | split | model | trials | accuracy | ROC-AUC |", "|---|---|---|---|---|---|"]
+    lines = [f"Weights `{result.get('weights', '')}`; `{result.get('command', '')}`. The "
+             "force-closure threshold is chosen on the evaluated data itself (generous to it).",
+             "", "| hand | split | model | trials | positive | accuracy | ROC-AUC |",
+             "|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
         lines.append(f"| {r['hand']} | {r['split']} | {r['model']} | {r['trials']} | "
-                     f"{r['accuracy']:.1%} | {r['auc']:.3f} |")
+                     f"{r['positive_rate']:.0%} | {r['accuracy']:.1%} | {r['auc']:.3f} |")
     return "\n".join(lines) + "\n"
 
 
