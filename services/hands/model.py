@@ -130,14 +130,6 @@ class HandModel:
         """q_full [N, n] = A q_act + b for actuated joints q_act [N, m]."""
         return np.asarray(q_act, dtype=float) @ self.A_full_act.T + self.b_full
 
-    def open_config_full(self, type_index: int) -> np.ndarray:
-        """Preshape (open) configuration of a grasp type as q_full [n]."""
-        t = self.spec.grasp_types[type_index]
-        q_act = np.clip(0.0, self.q_lower_act, self.q_upper_act)
-        for j, v in {**t.init_config, **t.open_config}.items():
-            q_act[self.actuated_joint_names.index(j)] = v
-        return np.clip(self.expand(q_act[None])[0], self.q_lower, self.q_upper)
-
     @property
     def q_lower_act(self) -> np.ndarray:
         return np.array([self.urdf.joints[j].lower for j in self.actuated_joint_names])

@@ -118,7 +118,7 @@ def decode_constraints(request: pb.MapRequest, model: HandModel) -> MapperConstr
                              max_candidates=max_candidates)
 
 
-def encode_grasps(mapped: MappedGrasps, cgrs: CGRs, model: HandModel,
+def encode_grasps(mapped: MappedGrasps, cgrs: CGRs,
                   instance_ids: np.ndarray) -> list[types_pb2.HandGrasp]:
     """One HandGrasp per candidate; rotations converted in one vectorised call."""
     q_base = matrix_to_quat_xyzw(mapped.T_world_base[:, :3, :3])
@@ -184,7 +184,7 @@ def run_map(request: pb.MapRequest) -> pb.MapResponse:
     except MapperInputError as exc:
         raise InvalidArgumentError.single(f"interface.{exc.field}", exc.message) from exc
     mapped_at = time.perf_counter()
-    grasps = encode_grasps(mapped, cgrs, model, instance_ids)
+    grasps = encode_grasps(mapped, cgrs, instance_ids)
     response = pb.MapResponse(
         request_id=current_request_id(), grasps=grasps,
         ranking=types_pb2.RANKING_CGR_PROBABILITY,
