@@ -7,10 +7,10 @@ import json
 import os
 import platform
 import subprocess
+import sys
 from pathlib import Path
 
-import numpy as np
-
+DEFAULT_WEIGHTS = "data/scorer/models/decision_model.pt"  # the joint model the scorer serves
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from services.demo import run_demo
@@ -125,7 +125,9 @@ def bench_type_priors(args: argparse.Namespace, out: Path) -> int:
 
 
 def bench_clutter(args: argparse.Namespace, out: Path) -> int:
-    """Clutter grasping in PyBullet against a live stack (started here when none answers)."""
+    """Clutter grasping in PyBullet against a live stack (started here when none answers).
+
+    Rows of other rankings already in ``out`` are kept, so one file holds the comparison."""
     from adavlg.client import GraspClient
     from services.runtime.config import gateway_http_url, service_addr
     from services.stack import running_stack
@@ -135,22 +137,38 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     levels = (args.level or "dense,random,loose").split(",")
     records_path = out.with_suffix(".trials.jsonl")
     image_dir = out.parent / f"{out.stem}_images" if args.images else None
+    # The type-prior ranking is what the gateway falls back to when no scorer model is served.
+    env = {"ADAVLG_SCORER_WEIGHTS": "none"} if args.ranking == "cgr_type_prior" else {}
     rows = []
-    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
-                                           timeout_s=120) as client:
+    with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
+                                                  timeout_s=120) as client:
         for hand in hands:
             for level in levels:
                 summary, _ = run_clutter_bench(client, hand, args.split, level, args.scenes,
                                                args.seed, mode=args.mode, image_dir=image_dir,
-                                               records_path=records_path)
-                summary["ranking"] = args.ranking_label
+                                               records_path=records_path, ranking=args.ranking)
+                if summary["ranking"] not in ("", args.ranking):
+                    raise SystemExit(f"asked for ranking {args.ranking}, the stack ranked by "
+                                     f"{summary['ranking']}: restart it (or stop it and let "
+                                     "the bench start its own)")
+                summary["ranking"] = args.ranking
                 rows.append(summary)
+    key = ("hand", "level", "split", "mode", "ranking")
+    previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
+    fresh = {tuple(r[k] for k in key) for r in rows}
+    kept = [r for r in previous if tuple(r.get(k) for k in key) not in fresh]
     result = {"bench": "clutter", **run_provenance(), "seed": args.seed,
               "command": " ".join(["adavlg", "bench", "clutter", *args.argv_tail]),
-              "rows": rows}
+              "rows": kept + rows}
     out.write_text(json.dumps(result, indent=2) + "\n")
-    md = table_markdown(rows, f"Clutter grasping, {args.split} split, top-1 success "
-                              f"(trials), mode {args.mode}")
+    tables = []
+    for ranking in sorted({r["ranking"] for r in result["rows"]}, key=lambda x: x != "scorer"):
+        for split in sorted({r["split"] for r in result["rows"] if r["ranking"] == ranking}):
+            sub = [r for r in result["rows"] if (r["ranking"], r["split"]) == (ranking, split)]
+            tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "
+                                              f"success (trials), ranking {ranking}, mode "
+                                              f"{sub[0]['mode']}"))
+    md = "\n".join(tables)
     out.with_suffix(".md").write_text(md)
     print(md)
     return 0
@@ -172,48 +190,45 @@ def cmd_scorer(args: argparse.Namespace) -> int:
 
 
 def cmd_scorer_train(args: argparse.Namespace) -> int:
-    """HOI from training records -> decision model weights + model card."""
+    """HOI from training records -> decision model weights + model card (or the whole suite:
+    joint, single-hand and leave-one-hand-out models, for `bench scorer`)."""
     import torch
 
-    from services.scorer.train import (
-        build_dataset,
-        evaluate,
-        load_records,
-        predict,
-        save_dataset,
-        train_model,
-    )
+    from services.scorer.model import ModelConfig
+    from services.scorer.train import cached_dataset, train_with_card
 
-    torch.set_num_threads(2)
-    records = load_records(Path(args.data))
-    ds = build_dataset(records)
-    save_dataset(ds, Path(args.data) / "hoi.npz")
-    hands = args.hands.split(",") if args.hands else sorted(set(ds.hands.tolist()))
-    keep = np.isin(ds.hands, hands)
-    model = train_model(ds.subset(keep), epochs=args.epochs, lr=args.lr)
+    torch.set_num_threads(args.threads)
+    data = Path(args.data)
+    ds = cached_dataset(data)
+    evals = {split: cached_dataset(data.parent / split) for split in ("validation", "heldout")
+             if (data.parent / split).is_dir()}
+    all_hands = sorted(set(ds.hands.tolist()))
+    config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers)
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(model.state_dict(), out)
-    train_rows = evaluate(predict(model, ds.features[keep], ds.mask[keep]), ds.subset(keep))
-    card = {"weights": str(out), "hands": hands, "data": args.data, "trials": int(keep.sum()),
-            "epochs": args.epochs, "lr": args.lr, **run_provenance(),
-            "train_fit": train_rows}
-    out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")
-    print(json.dumps(card, indent=2))
+    if args.suite:
+        jobs = [(all_hands, out)]
+        jobs += [([h], out.parent / f"single_{h}.pt") for h in all_hands]
+        jobs += [([o for o in all_hands if o != h], out.parent / f"loho_{h}.pt")
+                 for h in all_hands]
+    else:
+        jobs = [(args.hands.split(",") if args.hands else all_hands, out)]
+    for hands, path in jobs:
+        print(f"training {path} on {','.join(hands)}", file=sys.stderr)
+        card = train_with_card(ds, hands, path, config, args.epochs, args.lr, evals,
+                               {"data": args.data, "command": " ".join(["adavlg", *sys.argv[1:]]),
+                                **run_provenance()}, args.coord_noise_m)
+        print(json.dumps({"weights": card["weights"], "hands": hands,
+                          "eval": card["eval"]}, indent=2))
     return 0
 
 
 def cmd_scorer_eval(args: argparse.Namespace) -> int:
-    import torch
-
-    from services.scorer.model import DecisionModel
+    from services.scorer.model import load_model
     from services.scorer.train import build_dataset, evaluate, load_records, predict
 
-    model = DecisionModel()
-    model.load_state_dict(torch.load(args.weights, weights_only=True))
-    model.eval()
+    model = load_model(Path(args.weights))
     ds = build_dataset(load_records(Path(args.data)))
-    rows = evaluate(predict(model, ds.features, ds.mask), ds)
+    rows = evaluate(predict(model, ds.features, ds.mask, ds.up_base), ds)
     print(json.dumps({"weights": args.weights, "data": args.data, "per_hand": rows}, indent=2))
     return 0
 
@@ -240,11 +255,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--data", default="data/scorer/train")
     t.add_argument("--hands", default=None, help="train on these hands only")
     t.add_argument("--epochs", type=int, default=40)
-    t.add_argument("--lr", type=float, default=1e-3)
-    t.add_argument("--out", default="data/scorer/models/decision_model.pt")
+    t.add_argument("--lr", type=float, default=3e-3)
+    t.add_argument("--coord-noise-m", type=float, default=0.005,
+                   help="training noise on contact coordinates (the paper: 5 mm)")
+    t.add_argument("--suite", action="store_true",
+                   help="also single_<hand>.pt and loho_<hand>.pt beside --out")
+    t.add_argument("--dim", type=int, default=32, help="feature width")
+    t.add_argument("--k", type=int, default=8, help="attention neighbours")
+    t.add_argument("--layers", type=int, default=1, help="attention blocks")
+    t.add_argument("--threads", type=int, default=2, help="torch threads")
+    t.add_argument("--out", default=DEFAULT_WEIGHTS)
     t.set_defaults(func=cmd_scorer_train)
     e = ss.add_parser("eval", help="accuracy and ROC-AUC per hand on a split's trials")
-    e.add_argument("--weights", default="data/scorer/models/decision_model_v0.pt")
+    e.add_argument("--weights", default=DEFAULT_WEIGHTS)
     e.add_argument("--data", default="data/scorer/validation")
     e.set_defaults(func=cmd_scorer_eval)
     p = sub.add_parser("demo", help="start the stack, check it, run the main job, stop it")
@@ -265,8 +288,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
     p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors", "scorer"])
-    p.add_argument("--weights", default="data/scorer/models/decision_model_v0.pt",
-                   help="scorer: decision model weights")
+    p.add_argument("--weights", default=DEFAULT_WEIGHTS,
+                   help="scorer: the joint model; single_<hand>.pt and loho_<hand>.pt beside it "
+                        "are the single-hand and leave-one-hand-out models")
     p.add_argument("--data", default="data/scorer", help="scorer: root of <split>/ trial shards")
     p.add_argument("--out", default=None, help="result JSON (default docs/results/NAME.json)")
     p.add_argument("--hands", default=None, help="mapper: comma-separated hands")
@@ -278,5 +302,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1_000_000)
     p.add_argument("--mode", default="cluttered", choices=["cluttered", "oracle_interface"])
     p.add_argument("--images", action="store_true", help="clutter: a PNG per trial")
-    p.add_argument("--ranking-label", default="cgr_probability", help=argparse.SUPPRESS)
+    p.add_argument("--ranking", default="scorer", choices=["scorer", "cgr_type_prior"],
+                   help="clutter: rank by the decision model, or by CGR x type prior (the "
+                        "fallback without a scorer model)")
     p.set_defaults(func=cmd_bench)

@@ -14,15 +14,17 @@ from services.runtime.config import gateway_http_url, service_addr
 
 
 @contextmanager
-def running_stack(timeout_s: float = 120.0) -> Iterator[bool]:
-    """Yield True when this call started the stack (and stops it afterwards)."""
+def running_stack(timeout_s: float = 120.0, env: dict[str, str] | None = None,
+                  ) -> Iterator[bool]:
+    """Yield True when this call started the stack (and stops it afterwards); ``env`` adds
+    settings for a stack started here (a running one is used as it is)."""
     with GraspClient(gateway_http_url(), service_addr("gateway")) as client:
         if client.wait_ready(timeout_s=1.0).ready:
             yield False
             return
         proc = subprocess.Popen([sys.executable, "-m", "services.cli", "up", "--timeout",
                                  str(timeout_s)], start_new_session=True,
-                                stdout=subprocess.DEVNULL)
+                                stdout=subprocess.DEVNULL, env={**os.environ, **(env or {})})
         try:
             ready = client.wait_ready(timeout_s)
             if not ready.ready:

@@ -54,6 +54,7 @@ class TrialRecord:
     oracle: list[str] = field(default_factory=list)
     request_id: str = ""
     image: str = ""
+    ranking: str = ""  # what ordered the candidates (the gateway's answer)
 
     @property
     def failure_category(self) -> str:
@@ -120,6 +121,7 @@ def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str 
         rec.plan_ms = (time.perf_counter() - t0) * 1000
         rec.stage_ms = result.stage_ms
         rec.request_id = result.request_id
+        rec.ranking = result.ranking
         rec.candidates = len(result)
         if not len(result):
             return rec
@@ -171,23 +173,30 @@ def summarise(records: list[TrialRecord]) -> dict[str, Any]:
         "success_rate": wins / n if n else 0.0,
         "failures": {c: failures.get(c, 0) for c in FAILURE_CATEGORIES},
         "oracle": sorted({o for r in records for o in r.oracle}),
+        # Trials without candidates report no ranking; the rest name theirs.
+        "ranking": ",".join(sorted({r.ranking for r in records if r.ranking})),
         "plan_ms_p50": float(np.median([r.plan_ms for r in records])) if n else 0.0,
     }
 
 
 def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, scenes: int,
                       seed: int, mode: str = "cluttered", image_dir: Path | None = None,
-                      records_path: Path | None = None) -> tuple[dict[str, Any], list[TrialRecord]]:
+                      records_path: Path | None = None, ranking: str | None = None,
+                      ) -> tuple[dict[str, Any], list[TrialRecord]]:
     """``scenes`` scenes with seeds seed, seed+1, ...; one top-1 trial each; progress on stderr.
 
-    Records are appended to ``records_path`` as JSON lines and reused when the run resumes.
+    Records are appended to ``records_path`` as JSON lines and reused when the run resumes
+    (only those made with the same ``ranking``, when given).
     """
     asset = HandAsset.from_api(client.get_hand(hand))
     done: dict[int, TrialRecord] = {}
     if records_path is not None and records_path.exists():
         for line in records_path.read_text().splitlines():
             r = json.loads(line)
-            if (r["hand"], r["split"], r["level"], r["mode"]) == (hand, split, level, mode):
+            # Records from before the field existed were all ranked by the type prior.
+            r.setdefault("ranking", "cgr_type_prior")
+            if (r["hand"], r["split"], r["level"], r["mode"]) == (hand, split, level, mode) \
+                    and ranking in (None, r["ranking"]):
                 done[r["scene_seed"]] = TrialRecord(**r)
     records: list[TrialRecord] = []
     t0 = time.monotonic()

@@ -81,6 +81,24 @@ def _orthonormalise(R: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z], axis=-1)
 
 
+PATCH_VOXEL_M = 0.02
+
+
+@dataclass(frozen=True)
+class SurfacePatches:
+    """Surface samples grouped by patch: patch q owns points ``point_order[start[q]:start[q+1]]``
+    of its link ``link[q]``; ``centre`` [Q, 3] (link frame) and ``radius_m`` [Q] bound them."""
+
+    point_order: np.ndarray  # [P] surface-sample indices sorted by patch
+    start: np.ndarray  # [Q + 1]
+    centre: np.ndarray  # [Q, 3]
+    radius_m: np.ndarray  # [Q]
+    link: np.ndarray  # [Q] into geom_links (patches are sorted by link)
+    link_patch_start: np.ndarray  # [L + 1]: link l owns patches link_patch_start[l:l+2]
+    link_centre: np.ndarray  # [L, 3] bounding sphere of each link's samples (link frame)
+    link_radius_m: np.ndarray  # [L] (0 for a link without samples)
+
+
 @dataclass
 class HandModel:
     name: str
@@ -105,6 +123,7 @@ class HandModel:
     surface_link_index: np.ndarray  # [P] into geom_links
     tables: LookupTables | None = None
     _sphere_table: np.ndarray | None = None  # [T, L, S, 3] base-frame centres, built lazily
+    _patches: SurfacePatches | None = None  # built lazily by surface_patches()
 
     # ------------------------------------------------------------------ basic accessors
     @property
@@ -160,6 +179,36 @@ class HandModel:
             T, self.surface_normal_link, self.surface_link_index, rotate_only=True
         )
         return pts, nrm, self.surface_link_index
+
+    def surface_patches(self) -> SurfacePatches:
+        """The surface samples grouped into small patches (1.5 cm voxels of their link frame),
+        each with a bounding sphere, so a proximity query can skip whole patches."""
+        if self._patches is None:
+            voxel = np.floor(self.surface_xyz_link / PATCH_VOXEL_M).astype(np.int64)
+            key = np.concatenate([self.surface_link_index[:, None], voxel], axis=1)
+            _, patch_of_point = np.unique(key, axis=0, return_inverse=True)
+            patch_of_point = patch_of_point.reshape(-1)
+            order = np.argsort(patch_of_point, kind="stable")
+            sizes = np.bincount(patch_of_point)
+            start = np.concatenate([[0], np.cumsum(sizes)])
+            sums = np.zeros((len(sizes), 3))
+            np.add.at(sums, patch_of_point, self.surface_xyz_link)
+            centre = sums / sizes[:, None]
+            radius = np.zeros(len(sizes))
+            np.maximum.at(radius, patch_of_point,
+                          np.linalg.norm(self.surface_xyz_link - centre[patch_of_point], axis=1))
+            link = np.zeros(len(sizes), np.int64)
+            link[patch_of_point] = self.surface_link_index
+            L = len(self.geom_links)
+            link_start = np.searchsorted(link, np.arange(L + 1))
+            link_centre, link_radius = np.zeros((L, 3)), np.zeros(L)
+            for i in np.unique(self.surface_link_index):
+                xyz = self.surface_xyz_link[self.surface_link_index == i]
+                link_centre[i] = xyz.mean(axis=0)
+                link_radius[i] = np.linalg.norm(xyz - link_centre[i], axis=1).max()
+            self._patches = SurfacePatches(order, start, centre, radius, link, link_start,
+                                           link_centre, link_radius)
+        return self._patches
 
     # ------------------------------------------------------------------ lookup
     def _require_tables(self) -> LookupTables:

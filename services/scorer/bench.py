@@ -1,5 +1,12 @@
 """`adavlg bench scorer`: accuracy and ROC-AUC of beta against fresh simulated outcomes, per
-hand and split, for the learned model and the analytic force-closure baseline."""
+hand and split, for the joint, single-hand and leave-one-hand-out decision models and the two
+analytic baselines (CGR probability; force closure on the extracted contacts), plus the
+HOI + model throughput.
+
+Thresholds: beta > 0.5 for the learned models (fixed, as the service uses it). The baselines
+have no natural threshold; each gets the one that maximises its accuracy on the validation
+split, per hand, then applied unchanged to held-out.
+"""
 
 from __future__ import annotations
 
@@ -11,55 +18,134 @@ from typing import Any
 import numpy as np
 import torch
 
-from services.scorer.model import DecisionModel
+from services.scorer.model import load_model
 from services.scorer.train import (
+    HoiDataset,
     build_dataset,
-    evaluate,
     force_closure_score,
     load_records,
     predict,
     roc_auc,
 )
 
+SPLITS = ("validation", "heldout")
 
-def run_scorer_bench(weights: Path, data_root: Path, splits: tuple[str, ...] = (
-        "validation", "heldout")) -> dict[str, Any]:
-    model = DecisionModel()
-    model.load_state_dict(torch.load(weights, weights_only=True))
-    model.eval()
+
+def _row(hand: str, split: str, model: str, score: np.ndarray, labels: np.ndarray,
+         threshold: float) -> dict[str, Any]:
+    pred = score > threshold
+    pos = labels > 0.5
+    tpr = float(pred[pos].mean()) if pos.any() else float("nan")
+    tnr = float((~pred[~pos]).mean()) if (~pos).any() else float("nan")
+    return {"hand": hand, "split": split, "model": model, "trials": len(labels),
+            "accuracy": float(np.mean(pred == pos)), "balanced_accuracy": (tpr + tnr) / 2,
+            "auc": roc_auc(score, labels), "positive_rate": float(pos.mean()),
+            "threshold": float(threshold)}
+
+
+def best_threshold(score: np.ndarray, labels: np.ndarray) -> float:
+    """The threshold (between observed scores) with the highest accuracy on these data."""
+    s = np.unique(score[np.isfinite(score)])
+    if len(s) == 0:
+        return 0.5
+    cuts = np.concatenate([[s[0] - 1e-6], (s[:-1] + s[1:]) / 2, [s[-1] + 1e-6]])
+    acc = [np.mean((score > c) == (labels > 0.5)) for c in cuts]
+    return float(cuts[int(np.argmax(acc))])
+
+
+def models_beside(weights: Path, hands: list[str]) -> dict[str, dict[str, Path]]:
+    """model kind -> hand -> weights: the joint model serves every hand; single_<hand>.pt and
+    loho_<hand>.pt (trained without <hand>) beside it, where present."""
+    out: dict[str, dict[str, Path]] = {"joint": {h: weights for h in hands}}
+    for kind, prefix in (("single", "single_"), ("leave_one_hand_out", "loho_")):
+        found = {h: weights.parent / f"{prefix}{h}.pt" for h in hands}
+        found = {h: p for h, p in found.items() if p.is_file()}
+        if found:
+            out[kind] = found
+    return out
+
+
+def throughput(weights: Path, root: Path, threads: int = 1,
+               max_candidates: int = 4096) -> dict[str, float]:
+    """HOI extraction + model, candidates per second, on the records of one split (object
+    clouds prepared beforehand, as the service receives them)."""
+    from services.hands.registry import load_hand
+    from services.scorer.hoi import extract_hoi
+    from services.scorer.train import object_cloud, record_groups
+
+    torch.set_num_threads(threads)
+    model = load_model(weights)
+    records = load_records(root)
+    jobs, total = [], 0
+    for (hand, kind, seed, pos, quat), idx in record_groups(records).items():
+        jobs.append((load_hand(hand), np.array([records[i]["T_world_base"] for i in idx]),
+                     np.array([records[i]["q_full"] for i in idx]),
+                     *object_cloud(kind, seed, pos, quat)))
+        total += len(idx)
+        if total >= max_candidates:
+            break
+    for hand, *_ in jobs:
+        hand.surface_patches()  # built once per hand model, not per request
+    t0 = time.perf_counter()
+    for hand, T, q, pts, nrm in jobs:
+        hoi = extract_hoi(hand, T, q, pts, nrm)
+        predict(model, hoi.features, hoi.mask, hoi.up_base)
+    seconds = time.perf_counter() - t0
+    return {"candidates": total, "seconds": seconds, "candidates_per_s": total / seconds,
+            "torch_threads": threads, "objects": len(jobs)}
+
+
+def run_scorer_bench(weights: Path, data_root: Path) -> dict[str, Any]:
+    data: dict[str, HoiDataset] = {}
+    for split in SPLITS:
+        if (data_root / split).is_dir():
+            data[split] = build_dataset(load_records(data_root / split))
+    hands = sorted(set().union(*(set(d.hands.tolist()) for d in data.values())))
+    kinds = models_beside(weights, hands)
     rows: list[dict[str, Any]] = []
-    speed = None
-    for split in splits:
-        root = data_root / split
-        if not root.is_dir():
-            continue
-        ds = build_dataset(load_records(root))
-        t0 = time.perf_counter()
-        beta = predict(model, ds.features, ds.mask)
-        speed = len(ds) / max(time.perf_counter() - t0, 1e-9)
-        for hand, r in evaluate(beta, ds).items():
-            rows.append({"hand": hand, "split": split, "model": "joint", **r})
+    baseline_thr: dict[tuple[str, str], float] = {}
+    for split, ds in data.items():
+        for kind, per_hand in kinds.items():
+            cache: dict[Path, np.ndarray] = {}
+            for hand, path in per_hand.items():
+                if path not in cache:
+                    cache[path] = predict(load_model(path), ds.features, ds.mask, ds.up_base)
+                sel = ds.hands == hand
+                rows.append(_row(hand, split, kind, cache[path][sel], ds.labels[sel], 0.5))
         fc = force_closure_score(ds)
-        for hand in sorted(set(ds.hands.tolist())):
-            sel = ds.hands == hand
-            # The baseline's threshold is its best on the same data: generous to it.
-            thr = np.quantile(fc[sel], 1 - ds.labels[sel].mean())
-            rows.append({"hand": hand, "split": split, "model": "force_closure",
-                         "trials": int(sel.sum()),
-                         "accuracy": float(np.mean((fc[sel] >= thr) == (ds.labels[sel] > 0.5))),
-                         "auc": roc_auc(fc[sel], ds.labels[sel]),
-                         "positive_rate": float(ds.labels[sel].mean())})
-    return {"rows": rows, "model_candidates_per_s": speed}
+        for name, score in (("cgr_probability", ds.cgr_probability), ("force_closure", fc)):
+            for hand in hands:
+                sel = (ds.hands == hand) & np.isfinite(score)
+                if not sel.any():
+                    continue
+                key = (name, hand)
+                if key not in baseline_thr:  # validation comes first: chosen there only
+                    baseline_thr[key] = best_threshold(score[sel], ds.labels[sel])
+                rows.append(_row(hand, split, name, score[sel], ds.labels[sel],
+                                 baseline_thr[key]))
+    speed_root = data_root / ("heldout" if "heldout" in data else next(iter(data)))
+    return {"rows": rows, "speed": throughput(weights, speed_root),
+            "speed_2_threads": throughput(weights, speed_root, threads=2),
+            "models": {k: {h: str(p) for h, p in v.items()} for k, v in kinds.items()}}
 
 
 def markdown(result: dict[str, Any]) -> str:
-    lines = [f"Weights `{result.get('weights', '')}`; `{result.get('command', '')}`. The "
-             "force-closure threshold is chosen on the evaluated data itself (generous to it).",
-             "", "| hand | split | model | trials | positive | accuracy | ROC-AUC |",
-             "|---|---|---|---|---|---|---|"]
-    for r in result["rows"]:
+    sp, sp2 = result["speed"], result.get("speed_2_threads", {})
+    lines = [f"Weights `{result.get('weights', '')}`; `{result.get('command', '')}`; commit "
+             f"`{result.get('commit', '')}`.", "",
+             "beta > 0.5 for the learned models; each baseline's threshold is the most "
+             "accurate one on validation, per hand, reused on held-out. *joint*: one model "
+             "trained on all four hands; *single*: trained on that hand only; "
+             "*leave_one_hand_out*: trained on the other three hands, never on this one.", "",
+             f"HOI + model: **{sp['candidates_per_s']:,.0f} candidates/s** with 1 torch "
+             f"thread ({sp['candidates']} held-out candidates on {sp['objects']} objects), "
+             f"{sp2.get('candidates_per_s', float('nan')):,.0f}/s with 2.", "",
+             "| hand | split | model | trials | positive | accuracy | balanced acc. | ROC-AUC |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in sorted(result["rows"], key=lambda r: (r["split"], r["hand"], r["model"])):
         lines.append(f"| {r['hand']} | {r['split']} | {r['model']} | {r['trials']} | "
-                     f"{r['positive_rate']:.0%} | {r['accuracy']:.1%} | {r['auc']:.3f} |")
+                     f"{r['positive_rate']:.0%} | {r['accuracy']:.1%} | "
+                     f"{r['balanced_accuracy']:.1%} | {r['auc']:.3f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -38,17 +38,26 @@ class TrialRecord:
     label: int
     translation_m: float
     rotation_deg: float
+    cgr_probability: float = float("nan")  # the analytic baseline's score (older shards: NaN)
+    candidate_rank: int = -1  # position in the mapper's ranking (0 = its best)
 
 
 def balanced_order(type_index: np.ndarray, n_types: int, limit: int,
-                   rng: np.random.Generator) -> list[int]:
-    """Candidate indices round-robin over grasp types (random order within a type)."""
-    groups = [list(rng.permutation(np.flatnonzero(type_index == t))) for t in range(n_types)]
+                   rng: np.random.Generator, top_fraction: float = 0.5) -> list[int]:
+    """Candidate indices round-robin over grasp types.
+
+    ``type_index`` is in the mapper's ranking order (best first). Within a type, a pick is
+    the best remaining candidate with probability ``top_fraction``, else a uniformly random
+    one: uniform picks alone are mostly failures for the dexterous hands (12-15 % positive),
+    while the product asks the scorer to separate exactly the well-ranked ones.
+    """
+    groups = [list(np.flatnonzero(type_index == t)) for t in range(n_types)]
     order: list[int] = []
     while len(order) < limit and any(groups):
         for g in groups:
             if g and len(order) < limit:
-                order.append(int(g.pop()))
+                j = 0 if rng.random() < top_fraction else int(rng.integers(len(g)))
+                order.append(int(g.pop(j)))
     return order
 
 
@@ -98,7 +107,7 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
                 float(cg.widths_m[mapped.cgr_index[k]]), float(mapped.depth_m[k]),
                 mapped.T_world_base[k].tolist(), mapped.q_full[k].tolist(),
                 mapped.q_preshape[k].tolist(), out.label, out.translation_m,
-                out.rotation_deg)))
+                out.rotation_deg, float(cg.probabilities[mapped.cgr_index[k]]), int(k))))
     return records
 
 

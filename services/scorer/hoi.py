@@ -5,7 +5,8 @@ For each candidate (T_world_base, q_full): hand surface points and normals by ba
 object points within delta_d of the hand are the contacts X, each paired with its nearest hand
 point. The object-centric feature cloud per candidate is ``[p_o | n_o, p_h, n_h]``
 (|X| x (3 + 9)), expressed in the candidate's hand base frame so the model sees the grasp, not
-where it stands in the world.
+where it stands in the world -- except for one thing the world frame adds: which way gravity
+pulls (``up_base``), since a grasp that holds an object from above can drop it from the side.
 
 One KD-tree over the object answers every hand point of every candidate at once (bounded by
 delta_d), so the cost grows with contacts, not with hand x object point pairs.
@@ -30,9 +31,31 @@ class HoiBatch:
     features: np.ndarray  # float32 [K, M, 12]: p_o, n_o, p_h, n_h in the hand base frame
     mask: np.ndarray  # bool [K, M], True = a real contact pair
     counts: np.ndarray  # int32 [K], |X| per candidate (before truncation to M)
+    up_base: np.ndarray  # float32 [K, 3]: world +z (against gravity) in the hand base frame
 
     def __len__(self) -> int:
         return len(self.counts)
+
+
+def _expand(start: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CSR expansion: for each i, every element of range(start[ids[i]], start[ids[i] + 1]);
+    returns (i per element, element)."""
+    sizes = start[ids + 1] - start[ids]
+    owner = np.repeat(np.arange(len(ids)), sizes)
+    return owner, np.arange(len(owner)) - np.repeat(np.cumsum(sizes) - sizes, sizes) + \
+        start[ids][owner]
+
+
+def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarray,
+          centre_link: np.ndarray, reach_m: np.ndarray, ids: np.ndarray,
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """The (k, ids) rows whose sphere -- centre in frame ``link`` of candidate ``k``, radius
+    ``reach_m`` -- holds an object point (all arguments aligned row by row)."""
+    Tw = T_world_link[k, link]
+    c_w = np.einsum("nij,nj->ni", Tw[:, :3, :3], centre_link) + Tw[:, :3, 3]
+    d, _ = tree.query(c_w, k=1, distance_upper_bound=float(reach_m.max(initial=0.0)))
+    keep = d <= reach_m
+    return k[keep], ids[keep]
 
 
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
@@ -42,16 +65,36 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     """HOI of K candidates against one object cloud (world frame)."""
     T = np.asarray(T_world_base, np.float64)
     K = len(T)
-    pts_b, nrm_b, _ = hand.surface_points_at(np.asarray(q_full))  # [K, P, 3] base frame
-    P = pts_b.shape[1]
-    pts_w = np.einsum("kij,kpj->kpi", T[:, :3, :3], pts_b) + T[:, None, :3, 3]
     obj_p = np.asarray(object_points_m, np.float64)
     obj_n = np.asarray(object_normals, np.float64)
+    feats = np.zeros((K, max_contacts, 12), np.float32)
+    mask = np.zeros((K, max_contacts), bool)
+    up = T[:, 2, :3].astype(np.float32)  # R_world_base^T e_z: row 2 of R_world_base
+    if K == 0 or len(obj_p) == 0:
+        return HoiBatch(feats, mask, np.zeros(K, np.int32), up)
     tree = tree or cKDTree(obj_p)
-    dist, o_idx = tree.query(pts_w.reshape(-1, 3), k=1, distance_upper_bound=delta_d_m)
+    T_base_link = hand.link_poses(np.asarray(q_full), hand.geom_links)  # [K, L, 4, 4]
+    T_world_link = T[:, None] @ T_base_link
+    # Most of the hand of most candidates is nowhere near the object. Bounding spheres skip it
+    # coarse to fine, before any per-point work: (candidate, link), then (candidate, patch).
+    pt = hand.surface_patches()
+    L = T_base_link.shape[1]
+    k0, l0 = np.repeat(np.arange(K), L), np.tile(np.arange(L), K)
+    k_l, l_l = _near(tree, T_world_link, k0, l0, pt.link_centre[l0],
+                     pt.link_radius_m[l0] + delta_d_m, l0)
+    pair, q = _expand(pt.link_patch_start, l_l)
+    k_q, q_q = _near(tree, T_world_link, k_l[pair], pt.link[q], pt.centre[q],
+                     pt.radius_m[q] + delta_d_m, q)
+    pair, within = _expand(pt.start, q_q)
+    p_all = pt.point_order[within]
+    k_all = k_q[pair]
+    Tw = T_world_link[k_all, hand.surface_link_index[p_all]]
+    pts_w = np.einsum("nij,nj->ni", Tw[:, :3, :3], hand.surface_xyz_link[p_all]) + Tw[:, :3, 3]
+    dist, o_idx = tree.query(pts_w, k=1, distance_upper_bound=delta_d_m)
     hit = np.flatnonzero(np.isfinite(dist))
-    k_idx, p_idx = np.divmod(hit, P)
-    o_hit, d_hit = o_idx[hit], dist[hit]
+    if not len(hit):
+        return HoiBatch(feats, mask, np.zeros(K, np.int32), up)
+    k_idx, p_idx, o_hit, d_hit = k_all[hit], p_all[hit], o_idx[hit], dist[hit]
     # One pair per (candidate, object point): the nearest hand point that reached it.
     order = np.lexsort((d_hit, o_hit, k_idx))
     k_s, o_s, p_s = k_idx[order], o_hit[order], p_idx[order]
@@ -64,11 +107,12 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     slot = np.arange(len(k_s)) - starts[k_s]
     keep = slot < max_contacts
     k_s, o_s, p_s, slot = k_s[keep], o_s[keep], p_s[keep], slot[keep]
-    R_bw = np.swapaxes(T[:, :3, :3], 1, 2)  # world -> base rotation per candidate
-    po = np.einsum("nij,nj->ni", R_bw[k_s], obj_p[o_s] - T[k_s, :3, 3])
-    no = np.einsum("nij,nj->ni", R_bw[k_s], obj_n[o_s])
-    feats = np.zeros((K, max_contacts, 12), np.float32)
-    mask = np.zeros((K, max_contacts), bool)
-    feats[k_s, slot] = np.concatenate([po, no, pts_b[k_s, p_s], nrm_b[k_s, p_s]], axis=1)
+    R_bw = np.swapaxes(T[k_s, :3, :3], 1, 2)  # world -> base rotation per pair
+    po = np.einsum("nij,nj->ni", R_bw, obj_p[o_s] - T[k_s, :3, 3])
+    no = np.einsum("nij,nj->ni", R_bw, obj_n[o_s])
+    T_bl = T_base_link[k_s, hand.surface_link_index[p_s]]
+    ph = np.einsum("nij,nj->ni", T_bl[:, :3, :3], hand.surface_xyz_link[p_s]) + T_bl[:, :3, 3]
+    nh = np.einsum("nij,nj->ni", T_bl[:, :3, :3], hand.surface_normal_link[p_s])
+    feats[k_s, slot] = np.concatenate([po, no, ph, nh], axis=1)
     mask[k_s, slot] = True
-    return HoiBatch(feats, mask, counts)
+    return HoiBatch(feats, mask, counts, up)

@@ -6,63 +6,119 @@ neighbours, Point Transformer style) embeds each contact; contact-aware multi-po
 eqs. base_contact_aware_pooling_weight / base_contact_descriptor) fuses max, mean and std with
 softmax weights predicted from them and the contact cardinality; an MLP and a sigmoid give the
 stability beta.
+
+Weights files are ``{"format", "config", "state_dict"}`` dictionaries readable with
+``torch.load(weights_only=True)``; `load_model` rebuilds the architecture from ``config`` and
+refuses a file whose format or tensors do not match it.
 """
 
 from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+FORMAT = "adavlg.decision_model/2"
+# The joint model the scorer serves unless ADAVLG_SCORER_WEIGHTS names another file.
+SERVED_WEIGHTS = Path(__file__).resolve().parents[2] / "data/scorer/models/decision_model.pt"
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    dim: int = 32
+    layers: int = 1
+    k: int = 8
+    gravity: bool = True  # condition on world up in the hand frame (not in the paper)
+    coord_scale_per_m: float = 20.0  # contact coordinates enter the network in units of 5 cm
+    head_context: bool = True  # the head also sees phi(|X|) and up_base (not in the paper)
+    context: bool = False  # contacts see the whole contact set before pooling (not in the paper)
+
 
 class LocalAttention(nn.Module):
-    """Vector self-attention over each contact's k nearest contacts (masked)."""
+    """Multi-head dot-product self-attention over each contact's k nearest contacts (masked),
+    with a learned linear bias on the relative position, then a per-contact feed-forward
+    layer; both residual with LayerNorm (the PTv3 block shape, on a k-NN neighbourhood).
 
-    def __init__(self, dim: int, k: int = 16) -> None:
+    Contact sets are small (|X| <= 64), so the neighbourhood restriction is an attention mask
+    over the dense |X| x |X| logits: the work is then a few small matrix products (one fused
+    attention kernel) instead of per-neighbour gathers, which is what makes it fast on a CPU.
+    """
+
+    def __init__(self, dim: int, k: int, heads: int = 4) -> None:
         super().__init__()
-        self.k = k
-        self.q, self.kk, self.v = (nn.Linear(dim, dim) for _ in range(3))
-        self.pos = nn.Sequential(nn.Linear(3, dim), nn.ReLU(), nn.Linear(dim, dim))
-        self.attn = nn.Sequential(nn.Linear(dim, dim), nn.ReLU(), nn.Linear(dim, dim))
-        self.norm = nn.LayerNorm(dim)
+        self.k, self.heads = k, heads
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.pos_bias = nn.Linear(3, heads, bias=False)
+        self.out = nn.Linear(dim, dim)
+        self.ffn = nn.Sequential(nn.Linear(dim, 2 * dim), nn.ReLU(), nn.Linear(2 * dim, dim))
+        self.norm1, self.norm2 = nn.LayerNorm(dim), nn.LayerNorm(dim)
 
     def forward(self, x: torch.Tensor, pos: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        B, M, _ = x.shape
-        k = min(self.k, M)
-        d = torch.cdist(pos, pos)
-        d = d.masked_fill(~mask[:, None, :], float("inf"))
+        B, M, C = x.shape
+        H, k = self.heads, min(self.k, M)
+        d = torch.cdist(pos, pos).masked_fill(~mask[:, None, :], float("inf"))
         idx = d.topk(k, dim=2, largest=False).indices  # [B, M, k]
-        flat = (idx + (torch.arange(B, device=x.device) * M)[:, None, None]).reshape(-1)
-        nb_valid = mask.reshape(-1)[flat].reshape(B, M, k)
-
-        def gather(t: torch.Tensor) -> torch.Tensor:
-            return t.reshape(B * M, -1)[flat].reshape(B, M, k, -1)
-
-        rel = self.pos(pos[:, :, None] - gather(pos))  # [B, M, k, C]
-        logits = self.attn(self.q(x)[:, :, None] - gather(self.kk(x)) + rel)
-        logits = logits.masked_fill(~nb_valid[..., None], -1e9)
-        w = torch.softmax(logits, dim=2)
-        out = (w * (gather(self.v(x)) + rel)).sum(dim=2)
-        return self.norm(x + out) * mask[..., None]
+        allowed = torch.zeros(B, M, M, dtype=torch.bool, device=x.device).scatter_(2, idx, True)
+        allowed &= mask[:, None, :]
+        allowed |= torch.eye(M, dtype=torch.bool, device=x.device)  # padding rows: no NaN
+        # b_h . (p_i - p_j): a per-head bias linear in the relative position.
+        b = self.pos_bias(pos).transpose(1, 2)  # [B, H, M]
+        bias = (b[..., :, None] - b[..., None, :]).masked_fill(~allowed[:, None], float("-inf"))
+        q, kk, v = (t.reshape(B, M, H, C // H).transpose(1, 2)
+                    for t in self.qkv(x).split(C, dim=2))
+        att = F.scaled_dot_product_attention(q, kk, v, attn_mask=bias)  # [B, H, M, C/H]
+        x = self.norm1(x + self.out(att.transpose(1, 2).reshape(B, M, C)))
+        x = self.norm2(x + self.ffn(x))
+        return x * mask[..., None]
 
 
 class DecisionModel(nn.Module):
-    def __init__(self, dim: int = 32, layers: int = 2, k: int = 8) -> None:
+    def __init__(self, config: ModelConfig | None = None) -> None:
         super().__init__()
-        self.embed = nn.Sequential(nn.Linear(12, dim), nn.ReLU(), nn.Linear(dim, dim))
-        self.blocks = nn.ModuleList(LocalAttention(dim, k) for _ in range(layers))
+        self.config = config or ModelConfig()
+        dim = self.config.dim
+        self.embed = nn.Sequential(nn.Linear(15 if self.config.gravity else 12, dim), nn.ReLU(),
+                                   nn.Linear(dim, dim))
+        self.blocks = nn.ModuleList(LocalAttention(dim, self.config.k)
+                                    for _ in range(self.config.layers))
+        # k-NN attention only relates a contact to its neighbours, mostly on the same finger;
+        # stability is about contacts on opposite sides, so each contact also sees a global
+        # summary (PointNet-style max pool) and its offset from the contacts' centroid.
+        self.context = (nn.Sequential(nn.Linear(2 * dim + 3, dim), nn.ReLU(),
+                                      nn.Linear(dim, dim)) if self.config.context else None)
         self.phi = nn.Sequential(nn.Linear(1, 16), nn.ReLU(), nn.Linear(16, 16))
         self.psi = nn.Sequential(nn.Linear(3 * dim + 16, dim), nn.ReLU(), nn.Linear(dim, 3))
-        self.head = nn.Sequential(nn.Linear(dim, dim), nn.ReLU(), nn.Linear(dim, 1))
+        head_in = dim + (16 + 3 if self.config.head_context else 0)
+        self.head = nn.Sequential(nn.Linear(head_in, dim), nn.ReLU(), nn.Linear(dim, 1))
 
-    def forward(self, features: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """features [B, M, 12] (xyz first), mask [B, M] -> logits [B] (beta = sigmoid)."""
+    def forward(self, features: torch.Tensor, mask: torch.Tensor,
+                up_base: torch.Tensor | None = None) -> torch.Tensor:
+        """features [B, M, 12] (xyz first), mask [B, M], up_base [B, 3] (world +z in the hand
+        base frame; required when config.gravity) -> logits [B] (beta = sigmoid)."""
+        # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer.
+        scale = torch.ones(features.shape[-1], dtype=features.dtype, device=features.device)
+        scale[0:3] = scale[6:9] = self.config.coord_scale_per_m
+        features = features * scale
         pos = features[..., :3]
+        if self.config.gravity:
+            if up_base is None:
+                raise ValueError("this decision model needs up_base (config.gravity)")
+            features = torch.cat([features, up_base[:, None].expand(-1, features.shape[1], -1)],
+                                 dim=2)
         x = self.embed(features) * mask[..., None]
         for block in self.blocks:
             x = block(x, pos, mask)
         m = mask[..., None].float()
         n = m.sum(dim=1).clamp(min=1.0)
+        if self.context is not None:
+            g = x.masked_fill(~mask[..., None], -1e9).amax(dim=1)
+            g = torch.where(mask.any(dim=1, keepdim=True), g, torch.zeros_like(g))
+            centroid = (pos * m).sum(dim=1) / n
+            ctx = torch.cat([x, g[:, None].expand_as(x), pos - centroid[:, None]], dim=2)
+            x = (x + self.context(ctx)) * m
         u_mean = (x * m).sum(dim=1) / n
         u_max = x.masked_fill(~mask[..., None], -1e9).amax(dim=1)
         u_max = torch.where(mask.any(dim=1, keepdim=True), u_max, torch.zeros_like(u_max))
@@ -70,4 +126,33 @@ class DecisionModel(nn.Module):
         card = self.phi(torch.log1p(mask.sum(dim=1, keepdim=True).float()))
         w = F.softmax(self.psi(torch.cat([u_max, u_mean, u_std, card], dim=1)), dim=1)
         z = w[:, :1] * u_max + w[:, 1:2] * u_mean + w[:, 2:3] * u_std
+        if self.config.head_context:
+            # CAMP only lets |X| re-weight the pooled vectors; the contact count itself, and
+            # which way gravity pulls, predict stability directly.
+            up = up_base if up_base is not None else torch.zeros_like(z[:, :3])
+            z = torch.cat([z, card, up], dim=1)
         return self.head(z)[:, 0]
+
+
+class WeightsError(ValueError):
+    """A weights file that is not a decision model of this architecture."""
+
+
+def save_model(model: DecisionModel, path: Path) -> None:
+    torch.save({"format": FORMAT, "config": asdict(model.config),
+                "state_dict": model.state_dict()}, path)
+
+
+def load_model(path: Path) -> DecisionModel:
+    """The model in ``path``, loaded with ``weights_only=True`` (no code from the file)."""
+    blob = torch.load(path, weights_only=True, map_location="cpu")
+    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
+        found = blob.get("format") if isinstance(blob, dict) else type(blob).__name__
+        raise WeightsError(f"{path}: not a {FORMAT} weights file (format {found!r})")
+    try:
+        model = DecisionModel(ModelConfig(**blob["config"]))
+        model.load_state_dict(blob["state_dict"], strict=True)
+    except (TypeError, KeyError, RuntimeError) as exc:
+        raise WeightsError(f"{path}: tensors do not match the decision-model architecture "
+                           f"{blob.get('config')}: {str(exc).splitlines()[0]}") from exc
+    return model.eval()

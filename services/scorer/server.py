@@ -17,9 +17,18 @@ from services.runtime.errors import NotFoundError, UnimplementedError
 from services.runtime.interceptors import current_request_id
 from services.runtime.server import ServiceDefinition
 
-# No model is served by default yet: the first one (data/scorer/models/decision_model_v0.pt)
-# ranks no better than the type prior in clutter and its HOI costs ~2.7 s per 512
-# candidates. Point ADAVLG_SCORER_WEIGHTS at a weights file to serve one.
+
+def outward_normals(points_m: np.ndarray) -> np.ndarray:
+    """PCA normals for a client that sent points only, flipped away from the cloud centroid
+    (right for the convex-ish objects a grasp interface describes)."""
+    from services.perception.fusion import estimate_normals
+
+    pts = np.asarray(points_m, np.float64)
+    n = estimate_normals(pts)
+    flip = np.einsum("ij,ij->i", n, pts - pts.mean(axis=0)) < 0
+    n[flip] *= -1
+    return n
+
 _FLOATS = ("float32", "float64")
 
 
@@ -27,8 +36,12 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
     def __init__(self) -> None:
         self.model = None
         self.model_version = ""
-        path = env_str("ADAVLG_SCORER_WEIGHTS", "")
-        self.weights = Path(path) if path else None
+        # The committed joint model by default; ADAVLG_SCORER_WEIGHTS=none serves no model
+        # (Score then answers UNIMPLEMENTED and the gateway ranks without it).
+        from services.scorer.model import SERVED_WEIGHTS
+
+        path = env_str("ADAVLG_SCORER_WEIGHTS", str(SERVED_WEIGHTS))
+        self.weights = None if path.lower() in ("", "none") else Path(path)
 
     async def load(self) -> None:
         if self.weights is None:
@@ -37,13 +50,10 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
             raise FileNotFoundError(f"ADAVLG_SCORER_WEIGHTS={self.weights} does not exist")
         import torch
 
-        from services.scorer.model import DecisionModel
+        from services.scorer.model import load_model
 
         torch.set_num_threads(env_int("ADAVLG_TORCH_THREADS", 1))
-        model = DecisionModel()
-        model.load_state_dict(torch.load(self.weights, weights_only=True))
-        model.eval()
-        self.model = model
+        self.model = load_model(self.weights)
         card = self.weights.with_suffix(".json")
         meta = json.loads(card.read_text()) if card.is_file() else {}
         self.model_version = f"{self.weights.name}@{meta.get('commit', 'unknown')[:12]}"
@@ -60,10 +70,11 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                                 f"{', '.join(list_hands())}") from exc
         pts = from_ndarray(request.object.points_m, "object.points_m", dtypes=_FLOATS,
                            shape=(None, 3), allow_empty=False)
-        if not is_set(request.object.normals):
-            raise InvalidArgumentError.single("object.normals", "required to score contacts")
-        nrm = from_ndarray(request.object.normals, "object.normals", dtypes=_FLOATS,
-                           shape=(len(pts), 3))
+        if is_set(request.object.normals):
+            nrm = from_ndarray(request.object.normals, "object.normals", dtypes=_FLOATS,
+                               shape=(len(pts), 3))
+        else:
+            nrm = outward_normals(pts)
         index = {n: i for i, n in enumerate(hand.joint_names)}
         K = len(request.candidates)
         T = np.zeros((K, 4, 4))
@@ -79,7 +90,7 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                                                       f"'{name}' is not a joint of {hand.name}")
                 q[k, index[name]] = v
         hoi = extract_hoi(hand, T, q, pts, nrm)
-        beta = predict(self.model, hoi.features, hoi.mask) if K else np.zeros(0, np.float32)
+        beta = predict(self.model, hoi.features, hoi.mask, hoi.up_base)
         return pb.ScoreResponse(request_id=current_request_id(),
                                 stability=to_ndarray(beta.astype(np.float32)),
                                 contact_counts=to_ndarray(hoi.counts.astype(np.int32)),
@@ -89,9 +100,9 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                     context: grpc.aio.ServicerContext) -> pb.ScoreResponse:
         if self.model is None:
             raise UnimplementedError(
-                "Score is not available: no decision model is served (set "
-                "ADAVLG_SCORER_WEIGHTS to weights from `adavlg scorer train`; the learned "
-                "scorer lands with issue 5). Candidates are ranked without it.")
+                "Score is not available: this scorer was started with "
+                "ADAVLG_SCORER_WEIGHTS=none (set it to weights from `adavlg scorer train`, or "
+                "unset it for the committed model). Candidates are ranked without it.")
         return await asyncio.to_thread(self._score, request)
 
 

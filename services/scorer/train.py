@@ -21,10 +21,15 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from services.scorer.hoi import extract_hoi
-from services.scorer.model import DecisionModel
+from services.scorer.hoi import DELTA_D_M, extract_hoi
+from services.scorer.model import DecisionModel, ModelConfig
 
-OBJECT_SAMPLES = 2048
+# Object clouds are sampled at the density perception delivers (one point per 3 mm voxel of
+# surface), so contact counts mean the same in training and in a served request.
+OBJECT_SPACING_M = 0.003
+OBJECT_SAMPLES_MAX = 16384
+# What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
+HOI_CACHE_VERSION = f"hoi/2 delta_d={DELTA_D_M} spacing={OBJECT_SPACING_M} max_contacts=64"
 
 
 @dataclass
@@ -33,10 +38,12 @@ class HoiDataset:
     mask: np.ndarray  # bool [N, M]
     labels: np.ndarray  # float32 [N]
     hands: np.ndarray  # str [N]
+    cgr_probability: np.ndarray  # float32 [N], NaN where the record predates the field
+    up_base: np.ndarray  # float32 [N, 3], world +z in the hand base frame
 
     def subset(self, keep: np.ndarray) -> HoiDataset:
         return HoiDataset(self.features[keep], self.mask[keep], self.labels[keep],
-                          self.hands[keep])
+                          self.hands[keep], self.cgr_probability[keep], self.up_base[keep])
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -47,71 +54,110 @@ def load_records(root: Path) -> list[dict[str, Any]]:
             for line in path.read_text().splitlines() if line.strip()]
 
 
-def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
-    from adavlg.codecs import quat_xyzw_to_matrix
-    from services.hands.registry import load_hand
-    from sim_harness.objects import ObjectSpec, build_asset
-    from sim_harness.splits import procedural_split, random_urdf_split
-
+def record_groups(records: list[dict[str, Any]]) -> dict[tuple, list[int]]:
+    """Record indices per (hand, object, object pose): one HOI batch each."""
     groups: dict[tuple, list[int]] = defaultdict(list)
     for i, r in enumerate(records):
         key = (r["hand"], r["object_kind"], r["object_seed"], tuple(r["object_position_m"]),
                tuple(r["object_orientation_xyzw"]))
         groups[key].append(i)
-    feats, masks = [], []
+    return groups
+
+
+def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tuple,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Surface points [N, 3] (one per OBJECT_SPACING_M squared of area) and normals of a
+    recorded object at its pose."""
+    from adavlg.codecs import quat_xyzw_to_matrix
+    from sim_harness.objects import ObjectSpec, build_asset
+    from sim_harness.splits import procedural_split, random_urdf_split
+
+    split = random_urdf_split(seed) if kind == "random_urdf" else procedural_split(seed)
+    T = np.eye(4)
+    T[:3, :3] = quat_xyzw_to_matrix(np.array(orientation_xyzw))
+    T[:3, 3] = position_m
+    mesh = build_asset(ObjectSpec(kind, seed, split)).mesh().copy().apply_transform(T)
+    n = int(np.clip(mesh.area / OBJECT_SPACING_M ** 2, 256, OBJECT_SAMPLES_MAX))
+    pts, faces = mesh.sample(n, return_index=True, seed=0)
+    return np.asarray(pts), np.asarray(mesh.face_normals[faces])
+
+
+def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
+    from services.hands.registry import load_hand
+
+    feats, masks, ups = [], [], []
     order: list[int] = []
-    for (hand_name, kind, seed, pos, quat), idx in groups.items():
-        split = (random_urdf_split(seed) if kind == "random_urdf" else procedural_split(seed))
-        mesh = build_asset(ObjectSpec(kind, seed, split)).mesh()
-        T = np.eye(4)
-        T[:3, :3] = quat_xyzw_to_matrix(np.array(quat))
-        T[:3, 3] = pos
-        mesh = mesh.copy().apply_transform(T)
-        pts, faces = mesh.sample(OBJECT_SAMPLES, return_index=True, seed=0)
+    for (hand_name, kind, seed, pos, quat), idx in record_groups(records).items():
+        pts, nrm = object_cloud(kind, seed, pos, quat)
         hand = load_hand(hand_name)
         hoi = extract_hoi(hand, np.array([records[i]["T_world_base"] for i in idx]),
-                          np.array([records[i]["q_full"] for i in idx]), np.asarray(pts),
-                          np.asarray(mesh.face_normals[faces]))
+                          np.array([records[i]["q_full"] for i in idx]), pts, nrm)
         feats.append(hoi.features)
         masks.append(hoi.mask)
+        ups.append(hoi.up_base)
         order.extend(idx)
     recs = [records[i] for i in order]
+    if not recs:
+        return HoiDataset(np.zeros((0, 64, 12), np.float32), np.zeros((0, 64), bool),
+                          np.zeros(0, np.float32), np.zeros(0, "<U1"), np.zeros(0, np.float32),
+                          np.zeros((0, 3), np.float32))
     return HoiDataset(np.concatenate(feats), np.concatenate(masks),
                       np.array([r["label"] for r in recs], np.float32),
-                      np.array([r["hand"] for r in recs]))
+                      np.array([r["hand"] for r in recs]),
+                      np.array([r.get("cgr_probability", np.nan) for r in recs], np.float32),
+                      np.concatenate(ups))
 
 
 def save_dataset(ds: HoiDataset, path: Path) -> None:
     np.savez_compressed(path, features=ds.features, mask=ds.mask, labels=ds.labels,
-                        hands=ds.hands)
+                        hands=ds.hands, cgr_probability=ds.cgr_probability,
+                        up_base=ds.up_base, version=np.array(HOI_CACHE_VERSION))
 
 
 def load_dataset(path: Path) -> HoiDataset:
     with np.load(path, allow_pickle=False) as z:
-        return HoiDataset(z["features"], z["mask"], z["labels"], z["hands"])
+        return HoiDataset(z["features"], z["mask"], z["labels"], z["hands"],
+                          z["cgr_probability"], z["up_base"])
 
 
-def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator,
+            coord_sigma_m: float = 0.005, normal_sigma: float = 0.02) -> torch.Tensor:
+    """The paper's training noise: Gaussian on coordinates (m) and on normals."""
     noise = torch.zeros_like(features)
-    noise[..., 0:3] = torch.randn(features[..., 0:3].shape, generator=gen) * 0.005
-    noise[..., 6:9] = torch.randn(features[..., 6:9].shape, generator=gen) * 0.005
-    noise[..., 3:6] = torch.randn(features[..., 3:6].shape, generator=gen) * 0.02
-    noise[..., 9:12] = torch.randn(features[..., 9:12].shape, generator=gen) * 0.02
+    for sl, sigma in ((slice(0, 3), coord_sigma_m), (slice(6, 9), coord_sigma_m),
+                      (slice(3, 6), normal_sigma), (slice(9, 12), normal_sigma)):
+        noise[..., sl] = torch.randn(features[..., sl].shape, generator=gen) * sigma
     return (features + noise) * mask[..., None]
 
 
+def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
+    """Per-sample loss weights: within each hand positives and negatives weigh the same, and
+    every hand weighs the same (the data has 15-70 % positives depending on the hand)."""
+    w = np.zeros(len(labels), np.float32)
+    names = np.unique(hands)
+    for h in names:
+        for y in (0.0, 1.0):
+            sel = (hands == h) & ((labels > 0.5) == (y > 0.5))
+            if sel.any():
+                w[sel] = 1.0 / sel.sum()
+    return w * len(labels) / max(w.sum(), 1e-12)
+
+
 def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 1e-3,
-                weight_decay: float = 0.05, seed: int = 0) -> DecisionModel:
+                weight_decay: float = 0.05, seed: int = 0,
+                config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
+                ) -> DecisionModel:
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
-    model = DecisionModel()
+    model = DecisionModel(config)
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
     steps = epochs * max(1, -(-len(ds) // batch))
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
     X = torch.from_numpy(ds.features)
     Mk = torch.from_numpy(ds.mask)
+    U = torch.from_numpy(ds.up_base)
     Y = torch.from_numpy(ds.labels)
-    pos_weight = ((1 - Y.mean()) / Y.mean().clamp(min=1e-6)).detach()  # class balance
+    W = torch.from_numpy(balanced_weights(ds.labels, ds.hands))
     t0 = time.monotonic()
     for epoch in range(epochs):
         perm = torch.randperm(len(ds), generator=gen)
@@ -119,8 +165,8 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
         model.train()
         for s in range(0, len(ds), batch):
             b = perm[s:s + batch]
-            logits = model(augment(X[b], Mk[b], gen), Mk[b])
-            loss = F.binary_cross_entropy_with_logits(logits, Y[b], pos_weight=pos_weight)
+            logits = model(augment(X[b], Mk[b], gen, coord_sigma_m), Mk[b], U[b])
+            loss = F.binary_cross_entropy_with_logits(logits, Y[b], weight=W[b])
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -135,13 +181,27 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
 
 @torch.no_grad()
 def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
-            batch: int = 512) -> np.ndarray:
-    out = []
-    for s in range(0, len(features), batch):
-        logits = model(torch.from_numpy(features[s:s + batch]),
-                       torch.from_numpy(mask[s:s + batch]))
-        out.append(torch.sigmoid(logits).numpy())
-    return np.concatenate(out) if out else np.zeros(0, np.float32)
+            up_base: np.ndarray, batch: int = 512) -> np.ndarray:
+    """beta for every candidate. Candidates are batched by contact count and each batch cut
+    to its longest contact set (the padding is masked out anyway): the cost follows the
+    contacts rather than the padded width."""
+    n = len(features)
+    beta = np.zeros(n, np.float32)
+    if n == 0:
+        return beta
+    counts = mask.sum(axis=1)
+    order = np.argsort(counts, kind="stable")
+    for s in range(0, n, batch):
+        idx = order[s:s + batch]
+        width = max(int(counts[idx].max()), 1)
+        m = mask[idx]
+        if m[:, width:].any():  # contacts not packed first: keep the full padded width
+            width = m.shape[1]
+        logits = model(torch.from_numpy(np.ascontiguousarray(features[idx, :width])),
+                       torch.from_numpy(np.ascontiguousarray(m[:, :width])),
+                       torch.from_numpy(np.ascontiguousarray(up_base[idx])))
+        beta[idx] = torch.sigmoid(logits).numpy()
+    return beta
 
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -180,3 +240,55 @@ def force_closure_score(ds: HoiDataset) -> np.ndarray:
     valid = ds.mask[:, :, None] & ds.mask[:, None, :]
     both = np.where(valid, both, -1.0)
     return both.reshape(len(ds), -1).max(axis=1).clip(-1, 1)
+
+
+def cached_dataset(root: Path) -> HoiDataset:
+    """The HOI dataset of a split's shards, cached in ``root/hoi.npz`` until a shard changes."""
+    cache = root / "hoi.npz"
+    shards = list(root.glob("*/shard_*.jsonl"))
+    if cache.is_file() and shards and cache.stat().st_mtime > max(
+            p.stat().st_mtime for p in shards):
+        with np.load(cache, allow_pickle=False) as z:
+            current = "version" in z and str(z["version"]) == HOI_CACHE_VERSION
+        if current:
+            return load_dataset(cache)
+    ds = build_dataset(load_records(root))
+    save_dataset(ds, cache)
+    return ds
+
+
+def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelConfig,
+                    epochs: int, lr: float, evals: dict[str, HoiDataset],
+                    provenance: dict[str, Any], coord_sigma_m: float = 0.005,
+                    ) -> dict[str, Any]:
+    """Train on ``hands`` of ``ds``, save the weights and a model card beside them: data per
+    hand, configuration, and accuracy per hand on the training fit and on each evaluation
+    split (reported only: nothing is chosen on them here)."""
+    from dataclasses import asdict
+
+    from services.scorer.model import save_model
+
+    train = ds.subset(np.isin(ds.hands, hands))
+    t0 = time.monotonic()
+    model = train_model(train, epochs=epochs, lr=lr, config=config,
+                        coord_sigma_m=coord_sigma_m)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_model(model, out)
+    scored = {"train_fit": train, **evals}
+    card = {
+        "weights": str(out), "format": "adavlg.decision_model/2", "hands": hands,
+        "split": "train", "training_seconds": round(time.monotonic() - t0, 1),
+        "data_per_hand": {h: {"trials": int((train.hands == h).sum()),
+                              "positives": int(train.labels[train.hands == h].sum())}
+                          for h in hands},
+        "trials": len(train), "config": asdict(config), "epochs": epochs, "lr": lr,
+        "optimizer": "AdamW, weight decay 0.05, cosine schedule, batch 128",
+        "loss": "BCE, positives and negatives balanced per hand",
+        "augmentation": f"Gaussian noise {coord_sigma_m * 1000:g} mm on coordinates, 0.02 on "
+                        "normals",
+        **provenance,
+        "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_base), d)
+                 for name, d in scored.items() if len(d)},
+    }
+    out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")
+    return card

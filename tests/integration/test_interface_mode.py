@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from adavlg.client import AdavlgError, GraspClient, cgr_array
-from services.gateway.orchestrator import load_type_priors
 from tests.boxes import BOX_SIZE_M, box_cgrs, box_surface
 from tests.conftest import Stack
 from tests.helpers import ROOT
@@ -60,15 +59,14 @@ def test_interface_mode_returns_ranked_executable_grasps(stack: Stack, hand: str
     resp = httpx.post(f"{stack.http_url}/v1/grasps", json=_body(hand), timeout=60)
     assert resp.status_code == 200, resp.text
     body = resp.json()
-    # No scorer model is served yet: CGR probability, times the hand's measured type prior
-    # when one was calibrated.
-    expected = "cgr_type_prior" if hand in load_type_priors() else "cgr_probability"
-    assert body["ranking"] == expected and body["mode"] == "interface"
+    # The committed decision model ranks every hand's candidates.
+    assert body["ranking"] == "scorer" and body["mode"] == "interface"
     grasps = body["grasps"]
     assert grasps, body
-    # Best first; shallower fallback grasps (negative depth) come after all regular ones.
-    keys = [(g["depth_offset_m"] < 0, -g["score"]) for g in grasps]
-    assert keys == sorted(keys)
+    # Best first: the score is beta, and stable grasps (beta > 0.5) lead.
+    scores = [g["score"] for g in grasps]
+    assert scores == sorted(scores, reverse=True) and all(0 <= b <= 1 for b in scores)
+    assert all(g["contact_count"] >= 0 for g in grasps)
     for g in grasps[:10]:
         T = np.array(g["T_world_base"])
         np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
@@ -104,8 +102,7 @@ def test_grpc_twin_plans_and_reports_field_violations(stack: Stack) -> None:
                                                               c["prob"]),
                                     object_normals=normals, table_z_m=0.0, max_candidates=20)
         assert 0 < len(res) <= 20
-        assert res.ranking == ("cgr_type_prior" if "dh3" in load_type_priors()
-                               else "cgr_probability")
+        assert res.ranking == "scorer"
         assert res.T_world_base.shape == (len(res), 4, 4)
         assert (res.T_world_base[:, 2, 3] > 0).all()  # hand base above the table
         bad_w = c["w"].copy()
@@ -128,4 +125,5 @@ def test_data_only_hand_is_served_without_code_change(stack: Stack) -> None:
     resp = httpx.post(f"{stack.http_url}/v1/grasps", json=_body(leap["name"]), timeout=60)
     assert resp.status_code == 200, resp.text
     assert resp.json()["grasps"]
-    assert resp.json()["ranking"] == "cgr_probability"  # no calibrated prior for a new hand
+    # The scorer is hand-agnostic: it ranks a hand it was never trained on, untouched.
+    assert resp.json()["ranking"] == "scorer"

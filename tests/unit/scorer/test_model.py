@@ -3,10 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
-from services.scorer.model import DecisionModel
+from services.scorer.model import (
+    DecisionModel,
+    ModelConfig,
+    WeightsError,
+    load_model,
+    save_model,
+)
 from services.scorer.train import HoiDataset, evaluate, force_closure_score, predict, train_model
+
+UP = torch.tensor([[0.0, 0.0, 1.0]])
 
 
 def test_padding_does_not_change_the_score() -> None:
@@ -17,10 +26,49 @@ def test_padding_does_not_change_the_score() -> None:
     padded = torch.cat([x, torch.randn(1, 6, 12)], dim=1)
     pmask = torch.cat([mask, torch.zeros(1, 6, dtype=torch.bool)], dim=1)
     with torch.no_grad():
-        a, b = model(x, mask), model(padded, pmask)
-        empty = model(torch.zeros(1, 4, 12), torch.zeros(1, 4, dtype=torch.bool))
+        a, b = model(x, mask, UP), model(padded, pmask, UP)
+        empty = model(torch.zeros(1, 4, 12), torch.zeros(1, 4, dtype=torch.bool), UP)
     assert torch.allclose(a, b, atol=1e-5)
     assert torch.isfinite(empty).all()
+
+
+def test_batched_prediction_matches_one_candidate_at_a_time() -> None:
+    """predict() groups candidates by contact count and trims padding: same betas."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(1)
+    model = DecisionModel().eval()
+    counts = rng.integers(0, 64, 40)
+    feats = rng.normal(0, 0.02, (40, 64, 12)).astype(np.float32)
+    mask = np.arange(64)[None] < counts[:, None]
+    up = rng.normal(size=(40, 3)).astype(np.float32)
+    beta = predict(model, feats, mask, up, batch=7)
+    with torch.no_grad():
+        one = [torch.sigmoid(model(torch.from_numpy(feats[i:i + 1]),
+                                   torch.from_numpy(mask[i:i + 1]),
+                                   torch.from_numpy(up[i:i + 1]))).item() for i in range(40)]
+    assert np.allclose(beta, one, atol=1e-5)
+
+
+def test_weights_round_trip_with_weights_only_and_a_mismatch_is_refused(tmp_path) -> None:
+    model = DecisionModel(ModelConfig(dim=16, k=8, layers=1))
+    save_model(model, tmp_path / "m.pt")
+    # The file is plain tensors + primitives: torch's safe loader reads it.
+    blob = torch.load(tmp_path / "m.pt", weights_only=True)
+    assert set(blob) == {"format", "config", "state_dict"}
+    assert (blob["config"]["dim"], blob["config"]["layers"]) == (16, 1)
+    loaded = load_model(tmp_path / "m.pt")
+    x, m = torch.randn(2, 5, 12), torch.ones(2, 5, dtype=torch.bool)
+    with torch.no_grad():
+        assert torch.equal(loaded(x, m, UP.expand(2, 3)), model.eval()(x, m, UP.expand(2, 3)))
+    # Same format, but the tensors belong to another architecture (wider features).
+    blob["state_dict"] = DecisionModel(ModelConfig(dim=32)).state_dict()
+    torch.save(blob, tmp_path / "wrong.pt")
+    with pytest.raises(WeightsError, match="do not match"):
+        load_model(tmp_path / "wrong.pt")
+    # A bare state dict (the pre-format files) is refused, not half-loaded.
+    torch.save(model.state_dict(), tmp_path / "bare.pt")
+    with pytest.raises(WeightsError, match="not a"):
+        load_model(tmp_path / "bare.pt")
 
 
 def _synthetic(n: int, rng: np.random.Generator) -> HoiDataset:
@@ -35,14 +83,16 @@ def _synthetic(n: int, rng: np.random.Generator) -> HoiDataset:
         feats[i, :, 1:3] = rng.normal(0, 0.01, (16, 2))
         feats[i, :, 3] = np.sign(xs)
         labels[i] = float(two_sided)
-    return HoiDataset(feats, np.ones((n, 16), bool), labels, np.array(["toy"] * n))
+    return HoiDataset(feats, np.ones((n, 16), bool), labels, np.array(["toy"] * n),
+                      np.full(n, np.nan, np.float32), np.tile([0.0, 0.0, 1.0], (n, 1)).astype(
+                          np.float32))
 
 
 def test_training_learns_a_contact_rule_and_beats_chance() -> None:
     rng = np.random.default_rng(0)
     train, test = _synthetic(256, rng), _synthetic(128, rng)
     model = train_model(train, epochs=8, batch=32, lr=3e-3)
-    rows = evaluate(predict(model, test.features, test.mask), test)
+    rows = evaluate(predict(model, test.features, test.mask, test.up_base), test)
     assert rows["toy"]["accuracy"] > 0.85 and rows["toy"]["auc"] > 0.9
     fc = force_closure_score(test)
     assert fc.shape == (128,) and np.all(fc <= 1.0)

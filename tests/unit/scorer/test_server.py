@@ -1,4 +1,5 @@
-"""ScorerService: with configured weights it scores candidates; without, it says why not."""
+"""ScorerService: serves the committed model by default; with ADAVLG_SCORER_WEIGHTS=none it
+says why it cannot score."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from services.scorer.server import ScorerServicer
 from tests.boxes import box_surface
 from tests.helpers import ROOT
 
-WEIGHTS = ROOT / "data" / "scorer" / "models" / "decision_model_v0.pt"
+WEIGHTS = ROOT / "data" / "scorer" / "models" / "decision_model.pt"
 
 
 def _request() -> scorer_pb2.ScoreRequest:
@@ -36,8 +37,8 @@ def _request() -> scorer_pb2.ScoreRequest:
     return req
 
 
-def test_scores_candidates_with_configured_weights(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("ADAVLG_SCORER_WEIGHTS", str(WEIGHTS))
+def test_scores_candidates_with_the_committed_model(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("ADAVLG_SCORER_WEIGHTS", raising=False)
     servicer = ScorerServicer()
     asyncio.run(servicer.load())
     resp = servicer._score(_request())
@@ -45,6 +46,11 @@ def test_scores_candidates_with_configured_weights(monkeypatch: pytest.MonkeyPat
     counts = from_ndarray(resp.contact_counts, "contact_counts")
     assert beta.shape == (2,) and ((beta >= 0) & (beta <= 1)).all()
     assert (counts > 0).all() and resp.model_version.startswith(Path(WEIGHTS).name)
+    # Points without normals: the scorer estimates outward normals, scores much the same.
+    bare = _request()
+    bare.object.ClearField("normals")
+    beta_bare = from_ndarray(servicer._score(bare).stability, "stability")
+    assert np.abs(beta_bare - beta).max() < 0.2
     bad = _request()
     bad.candidates[0].joint_names[0] = "elbow"
     with pytest.raises(InvalidArgumentError, match="elbow"):
@@ -52,7 +58,7 @@ def test_scores_candidates_with_configured_weights(monkeypatch: pytest.MonkeyPat
 
 
 def test_without_weights_score_is_unimplemented(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.delenv("ADAVLG_SCORER_WEIGHTS", raising=False)
+    monkeypatch.setenv("ADAVLG_SCORER_WEIGHTS", "none")
     servicer = ScorerServicer()
     asyncio.run(servicer.load())
     with pytest.raises(UnimplementedError, match="ADAVLG_SCORER_WEIGHTS"):

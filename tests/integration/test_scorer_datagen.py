@@ -1,0 +1,59 @@
+"""`adavlg scorer gen-data` is resumable: killed mid-run, a rerun finishes the missing shards
+without repeating or rewriting the finished ones."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import ROOT
+
+pytest.importorskip("ray")
+
+
+def _gen(out: Path) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "services.cli", "scorer", "gen-data", "--hands", "parallel",
+           "--trials", "8", "--per-shard", "2", "--workers", "1", "--split", "train",
+           "--seed", "7", "--out", str(out)]
+    return subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL,
+                            env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"})
+
+
+def _records(out: Path) -> list[dict]:
+    return [json.loads(line) for p in sorted(out.glob("parallel/shard_*.jsonl"))
+            for line in p.read_text().splitlines()]
+
+
+def test_killed_gen_data_resumes_without_duplicates(tmp_path: Path) -> None:
+    out = tmp_path / "data"
+    proc = _gen(out)
+    deadline = time.monotonic() + 240
+    while not list(out.glob("parallel/shard_*.jsonl")):
+        assert proc.poll() is None, "gen-data exited before writing a shard"
+        assert time.monotonic() < deadline, "no shard within 240 s"
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole process group: driver and Ray workers
+    proc.wait(timeout=30)
+    first = {p.name: p.read_bytes() for p in out.glob("parallel/shard_*.jsonl")}
+    assert 1 <= len(first) < 4
+
+    proc = _gen(out)
+    stdout, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0
+    stats = json.loads(stdout)
+    assert stats["shards"] == 4 - len(first)  # only the missing shards ran
+    for name, content in first.items():  # finished shards were left untouched
+        assert (out / "parallel" / name).read_bytes() == content
+    assert not list(out.glob("parallel/*.tmp"))  # a shard killed mid-write was redone
+    recs = _records(out)
+    keys = [(r["object_seed"], tuple(map(tuple, r["T_world_base"])), r["grasp_type"])
+            for r in recs]
+    assert len(recs) == len(set(keys)) and 4 <= len(recs) <= 8

@@ -1,0 +1,86 @@
+"""The committed decision model on grasps whose outcome the simulator knows."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+import pytest
+
+from services.hands.registry import load_hand
+from services.scorer.hoi import extract_hoi
+from services.scorer.model import SERVED_WEIGHTS, load_model
+from services.scorer.train import build_dataset, load_records, predict, roc_auc
+from sim_harness.execution import GraspCommand, HandAsset
+from sim_harness.trials import perturbation_trial
+from tests.boxes import box_surface
+from tests.helpers import ROOT
+
+GRASPS = json.loads((ROOT / "tests" / "data" / "dh3_box_grasps.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(SERVED_WEIGHTS)
+
+
+def _box_cloud() -> tuple[np.ndarray, np.ndarray]:
+    return box_surface(2 * np.array(GRASPS["box_half_extents_m"]), spacing_m=0.003)
+
+
+def _sim_label(name: str) -> int:
+    """Re-run the perturbation trial: the fixture's labels are the simulator's, not ours."""
+    hand = load_hand(GRASPS["hand"])
+    half = GRASPS["box_half_extents_m"]
+    cid = p.connect(p.DIRECT)
+    try:
+        p.setGravity(0, 0, -9.81, physicsClientId=cid)
+        plane = p.loadURDF(f"{pybullet_data.getDataPath()}/plane.urdf", physicsClientId=cid)
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid)
+        box = p.createMultiBody(GRASPS["box_mass_kg"], col, basePosition=[0, 0, half[2]],
+                                physicsClientId=cid)
+        p.changeDynamics(box, -1, lateralFriction=GRASPS["friction"], physicsClientId=cid)
+        g = GRASPS[name]
+        command = GraspCommand(g["grasp_type"], hand.joint_names, np.array(g["q_full"]),
+                               np.array(g["q_preshape"]), np.array(g["T_world_base"]),
+                               np.array(g["T_world_pregrasp"]))
+        asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
+        return perturbation_trial(cid, asset, command, box, [plane]).label
+    finally:
+        p.disconnect(cid)
+
+
+def test_known_stable_box_grasp_scores_above_a_known_unstable_one(model) -> None:
+    assert (_sim_label("stable"), _sim_label("unstable")) == (1, 0)
+    hand = load_hand(GRASPS["hand"])
+    pts, nrm = _box_cloud()
+    T = np.array([GRASPS[n]["T_world_base"] for n in ("stable", "unstable")])
+    q = np.array([GRASPS[n]["q_full"] for n in ("stable", "unstable")])
+    hoi = extract_hoi(hand, T, q, pts, nrm)
+    assert (hoi.counts > 0).all()
+    beta = predict(model, hoi.features, hoi.mask, hoi.up_base)
+    assert beta[0] > 0.5 > beta[1], beta
+
+
+def test_a_hand_far_from_the_object_has_no_contacts_and_scores_low(model) -> None:
+    hand = load_hand(GRASPS["hand"])
+    pts, nrm = _box_cloud()
+    T = np.array([GRASPS["stable"]["T_world_base"]] * 2)
+    T[1, :3, 3] += [0.3, 0.0, 0.2]  # the same grasp, 36 cm away
+    q = np.array([GRASPS["stable"]["q_full"]] * 2)
+    hoi = extract_hoi(hand, T, q, pts, nrm)
+    assert hoi.counts[0] > 0 and hoi.counts[1] == 0 and not hoi.mask[1].any()
+    beta = predict(model, hoi.features, hoi.mask, hoi.up_base)
+    assert beta[1] < 0.5 < beta[0], beta
+
+
+def test_held_out_parallel_trials_are_ranked_well() -> None:
+    """Fresh simulated outcomes on held-out objects (never trained on) are separated by beta."""
+    records = [r for r in load_records(ROOT / "data" / "scorer" / "heldout")
+               if r["hand"] == "parallel"]
+    assert len(records) >= 100
+    ds = build_dataset(records)
+    beta = predict(load_model(SERVED_WEIGHTS), ds.features, ds.mask, ds.up_base)
+    assert roc_auc(beta, ds.labels) > 0.85
