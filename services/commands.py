@@ -75,9 +75,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         weights = Path(args.weights)
         result = {"bench": "scorer", **run_provenance(), "weights": str(weights),
                   "command": " ".join(["adavlg", "bench", "scorer", *args.argv_tail]),
-                  **run_scorer_bench(weights, Path(args.data)),
-                  "not_measured": ["single-hand models", "leave-one-hand-out",
-                                   "cgr_probability baseline (not in the trial records yet)"]}
+                  **run_scorer_bench(weights, Path(args.data), out.with_suffix(".png"))}
         write(result, out)
         print(markdown(result))
         return 0
@@ -138,7 +136,9 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     records_path = out.with_suffix(".trials.jsonl")
     image_dir = out.parent / f"{out.stem}_images" if args.images else None
     # The type-prior ranking is what the gateway falls back to when no scorer model is served.
-    env = {"ADAVLG_SCORER_WEIGHTS": "none"} if args.ranking == "cgr_type_prior" else {}
+    env = {"cgr_type_prior": {"ADAVLG_SCORER_WEIGHTS": "none"},
+           "scorer_type_prior": {"ADAVLG_GATEWAY_SCORER_RANKING": "scorer_type_prior"},
+           }.get(args.ranking, {})
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -302,7 +302,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1_000_000)
     p.add_argument("--mode", default="cluttered", choices=["cluttered", "oracle_interface"])
     p.add_argument("--images", action="store_true", help="clutter: a PNG per trial")
-    p.add_argument("--ranking", default="scorer", choices=["scorer", "cgr_type_prior"],
+    p.add_argument("--ranking", default="scorer",
+                   choices=["scorer", "scorer_type_prior", "cgr_type_prior"],
                    help="clutter: rank by the decision model, or by CGR x type prior (the "
                         "fallback without a scorer model)")
     p.set_defaults(func=cmd_bench)

@@ -55,6 +55,7 @@ class GraspPlanner:
         self.budget_s = env_float("ADAVLG_GATEWAY_TIMEOUT_S", 30.0)
         self.scorer_budget_s = env_float("ADAVLG_SCORER_TIMEOUT_S", 10.0)
         self.type_priors = load_type_priors()
+        self.scorer_ranking = env_str("ADAVLG_GATEWAY_SCORER_RANKING", "scorer")
         self.candidate_pool = env_int("ADAVLG_GATEWAY_CANDIDATE_POOL", 512)
         self.default_candidates = env_int("ADAVLG_GATEWAY_MAX_GRASPS", 64)
 
@@ -183,9 +184,19 @@ class GraspPlanner:
         beta = from_ndarray(scored.stability, "scorer.stability", shape=(len(grasps),))
         contacts = from_ndarray(scored.contact_counts, "scorer.contact_counts",
                                 shape=(len(grasps),))
+        cgr_probability = [g.score for g in grasps]  # the mapper's score, before beta
         for g, b, c in zip(grasps, beta, contacts, strict=True):
             g.score = float(b)
             g.contact_count = int(c)
+        priors = self.type_priors.get(hand) if self.scorer_ranking == "scorer_type_prior" else None
+        if priors:
+            # beta says whether a grasp holds under perturbation (and saturates near 1 for
+            # many); CGR probability x the type prior says how often such grasps survived the
+            # whole lift. Stable grasps still lead.
+            key = {id(g): b * p * priors.get(g.grasp_type, 0.5)
+                   for g, b, p in zip(grasps, beta, cgr_probability, strict=True)}
+            grasps.sort(key=lambda g: (g.score <= 0.5, -key[id(g)]))
+            return types_pb2.RANKING_SCORER_TYPE_PRIOR, grasps
         # Stable grasps (beta > 0.5) first, each group by beta.
         grasps.sort(key=lambda g: (g.score <= 0.5, -g.score))
         return types_pb2.RANKING_SCORER, grasps

@@ -20,7 +20,8 @@ Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 _RANKING = {types_pb2.RANKING_UNSPECIFIED: "unspecified",
             types_pb2.RANKING_CGR_PROBABILITY: "cgr_probability",
             types_pb2.RANKING_SCORER: "scorer",
-            types_pb2.RANKING_CGR_TYPE_PRIOR: "cgr_type_prior"}
+            types_pb2.RANKING_CGR_TYPE_PRIOR: "cgr_type_prior",
+            types_pb2.RANKING_SCORER_TYPE_PRIOR: "scorer_type_prior"}
 _MODES = {"interface": grasp_pb2.GRASP_MODE_INTERFACE, "cluttered": grasp_pb2.GRASP_MODE_CLUTTERED,
           "functional": grasp_pb2.GRASP_MODE_FUNCTIONAL}
 _MODE_NAMES = {v: k for k, v in _MODES.items()}
@@ -284,7 +285,8 @@ class TimingsOut(BaseModel):
 class PlanGraspOut(BaseModel):
     request_id: str
     mode: str
-    ranking: Literal["unspecified", "cgr_probability", "scorer", "cgr_type_prior"]
+    ranking: Literal["unspecified", "cgr_probability", "scorer", "cgr_type_prior",
+                     "scorer_type_prior"]
     grasps: list[HandGraspOut]
     candidates_generated: int
     candidates_rejected: int

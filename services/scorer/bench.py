@@ -88,14 +88,51 @@ def throughput(weights: Path, root: Path, threads: int = 1,
         hand.surface_patches()  # built once per hand model, not per request
     t0 = time.perf_counter()
     for hand, T, q, pts, nrm in jobs:
-        hoi = extract_hoi(hand, T, q, pts, nrm)
+        hoi = extract_hoi(hand, T, q, pts, nrm, workers=threads)
         predict(model, hoi.features, hoi.mask, hoi.up_base)
     seconds = time.perf_counter() - t0
     return {"candidates": total, "seconds": seconds, "candidates_per_s": total / seconds,
             "torch_threads": threads, "objects": len(jobs)}
 
 
-def run_scorer_bench(weights: Path, data_root: Path) -> dict[str, Any]:
+def roc_points(score: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(false-positive rate, true-positive rate) over every threshold, high to low."""
+    order = np.argsort(-score, kind="stable")
+    y = labels[order] > 0.5
+    tpr = np.concatenate([[0.0], np.cumsum(y) / max(y.sum(), 1)])
+    fpr = np.concatenate([[0.0], np.cumsum(~y) / max((~y).sum(), 1)])
+    return fpr, tpr
+
+
+def plot_roc(curves: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]],
+             path: Path) -> None:
+    """One panel per hand on held-out objects (validation when there is no held-out)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    split = "heldout" if any(k[0] == "heldout" for k in curves) else "validation"
+    hands = sorted({k[1] for k in curves if k[0] == split})
+    fig, axes = plt.subplots(1, len(hands), figsize=(4 * len(hands), 4), squeeze=False)
+    for ax, hand in zip(axes[0], hands, strict=True):
+        for (s, h, model), (score, labels) in sorted(curves.items()):
+            if (s, h) != (split, hand):
+                continue
+            fpr, tpr = roc_points(score, labels)
+            ax.plot(fpr, tpr, label=f"{model} ({roc_auc(score, labels):.2f})",
+                    linestyle="--" if model in ("cgr_probability", "force_closure") else "-")
+        ax.plot([0, 1], [0, 1], color="0.8", linewidth=0.8)
+        ax.set(title=f"{hand}, {split} objects", xlabel="false-positive rate",
+               ylabel="true-positive rate", xlim=(0, 1), ylim=(0, 1))
+        ax.legend(loc="lower right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None,
+                     ) -> dict[str, Any]:
     data: dict[str, HoiDataset] = {}
     for split in SPLITS:
         if (data_root / split).is_dir():
@@ -104,6 +141,7 @@ def run_scorer_bench(weights: Path, data_root: Path) -> dict[str, Any]:
     kinds = models_beside(weights, hands)
     rows: list[dict[str, Any]] = []
     baseline_thr: dict[tuple[str, str], float] = {}
+    curves: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]] = {}
     for split, ds in data.items():
         for kind, per_hand in kinds.items():
             cache: dict[Path, np.ndarray] = {}
@@ -112,6 +150,7 @@ def run_scorer_bench(weights: Path, data_root: Path) -> dict[str, Any]:
                     cache[path] = predict(load_model(path), ds.features, ds.mask, ds.up_base)
                 sel = ds.hands == hand
                 rows.append(_row(hand, split, kind, cache[path][sel], ds.labels[sel], 0.5))
+                curves[(split, hand, kind)] = (cache[path][sel], ds.labels[sel])
         fc = force_closure_score(ds)
         for name, score in (("cgr_probability", ds.cgr_probability), ("force_closure", fc)):
             for hand in hands:
@@ -123,6 +162,9 @@ def run_scorer_bench(weights: Path, data_root: Path) -> dict[str, Any]:
                     baseline_thr[key] = best_threshold(score[sel], ds.labels[sel])
                 rows.append(_row(hand, split, name, score[sel], ds.labels[sel],
                                  baseline_thr[key]))
+                curves[(split, hand, name)] = (score[sel], ds.labels[sel])
+    if roc_png is not None:
+        plot_roc(curves, roc_png)
     speed_root = data_root / ("heldout" if "heldout" in data else next(iter(data)))
     return {"rows": rows, "speed": throughput(weights, speed_root),
             "speed_2_threads": throughput(weights, speed_root, threads=2),
@@ -131,7 +173,8 @@ def run_scorer_bench(weights: Path, data_root: Path) -> dict[str, Any]:
 
 def markdown(result: dict[str, Any]) -> str:
     sp, sp2 = result["speed"], result.get("speed_2_threads", {})
-    lines = [f"Weights `{result.get('weights', '')}`; `{result.get('command', '')}`; commit "
+    lines = ["![ROC curves on held-out objects](scorer.png)", "",
+             f"Weights `{result.get('weights', '')}`; `{result.get('command', '')}`; commit "
              f"`{result.get('commit', '')}`.", "",
              "beta > 0.5 for the learned models; each baseline's threshold is the most "
              "accurate one on validation, per hand, reused on held-out. *joint*: one model "

@@ -47,13 +47,14 @@ def _expand(start: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarray,
-          centre_link: np.ndarray, reach_m: np.ndarray, ids: np.ndarray,
+          centre_link: np.ndarray, reach_m: np.ndarray, ids: np.ndarray, workers: int = 1,
           ) -> tuple[np.ndarray, np.ndarray]:
     """The (k, ids) rows whose sphere -- centre in frame ``link`` of candidate ``k``, radius
     ``reach_m`` -- holds an object point (all arguments aligned row by row)."""
     Tw = T_world_link[k, link]
     c_w = np.einsum("nij,nj->ni", Tw[:, :3, :3], centre_link) + Tw[:, :3, 3]
-    d, _ = tree.query(c_w, k=1, distance_upper_bound=float(reach_m.max(initial=0.0)))
+    d, _ = tree.query(c_w, k=1, distance_upper_bound=float(reach_m.max(initial=0.0)),
+                      workers=workers)
     keep = d <= reach_m
     return k[keep], ids[keep]
 
@@ -61,8 +62,9 @@ def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarr
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
                 object_points_m: np.ndarray, object_normals: np.ndarray,
                 delta_d_m: float = DELTA_D_M, max_contacts: int = 64,
-                tree: cKDTree | None = None) -> HoiBatch:
-    """HOI of K candidates against one object cloud (world frame)."""
+                tree: cKDTree | None = None, workers: int = 1) -> HoiBatch:
+    """HOI of K candidates against one object cloud (world frame); ``workers`` threads for
+    the nearest-neighbour queries."""
     T = np.asarray(T_world_base, np.float64)
     K = len(T)
     obj_p = np.asarray(object_points_m, np.float64)
@@ -81,16 +83,16 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     L = T_base_link.shape[1]
     k0, l0 = np.repeat(np.arange(K), L), np.tile(np.arange(L), K)
     k_l, l_l = _near(tree, T_world_link, k0, l0, pt.link_centre[l0],
-                     pt.link_radius_m[l0] + delta_d_m, l0)
+                     pt.link_radius_m[l0] + delta_d_m, l0, workers)
     pair, q = _expand(pt.link_patch_start, l_l)
     k_q, q_q = _near(tree, T_world_link, k_l[pair], pt.link[q], pt.centre[q],
-                     pt.radius_m[q] + delta_d_m, q)
+                     pt.radius_m[q] + delta_d_m, q, workers)
     pair, within = _expand(pt.start, q_q)
     p_all = pt.point_order[within]
     k_all = k_q[pair]
     Tw = T_world_link[k_all, hand.surface_link_index[p_all]]
     pts_w = np.einsum("nij,nj->ni", Tw[:, :3, :3], hand.surface_xyz_link[p_all]) + Tw[:, :3, 3]
-    dist, o_idx = tree.query(pts_w, k=1, distance_upper_bound=delta_d_m)
+    dist, o_idx = tree.query(pts_w, k=1, distance_upper_bound=delta_d_m, workers=workers)
     hit = np.flatnonzero(np.isfinite(dist))
     if not len(hit):
         return HoiBatch(feats, mask, np.zeros(K, np.int32), up)

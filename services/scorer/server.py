@@ -36,6 +36,7 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
     def __init__(self) -> None:
         self.model = None
         self.model_version = ""
+        self.threads = 1
         # The committed joint model by default; ADAVLG_SCORER_WEIGHTS=none serves no model
         # (Score then answers UNIMPLEMENTED and the gateway ranks without it).
         from services.scorer.model import SERVED_WEIGHTS
@@ -52,7 +53,8 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
 
         from services.scorer.model import load_model
 
-        torch.set_num_threads(env_int("ADAVLG_TORCH_THREADS", 1))
+        self.threads = env_int("ADAVLG_TORCH_THREADS", 1)
+        torch.set_num_threads(self.threads)
         self.model = load_model(self.weights)
         card = self.weights.with_suffix(".json")
         meta = json.loads(card.read_text()) if card.is_file() else {}
@@ -89,7 +91,7 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                     raise InvalidArgumentError.single(f"candidates[{k}].joint_names",
                                                       f"'{name}' is not a joint of {hand.name}")
                 q[k, index[name]] = v
-        hoi = extract_hoi(hand, T, q, pts, nrm)
+        hoi = extract_hoi(hand, T, q, pts, nrm, workers=self.threads)
         beta = predict(self.model, hoi.features, hoi.mask, hoi.up_base)
         return pb.ScoreResponse(request_id=current_request_id(),
                                 stability=to_ndarray(beta.astype(np.float32)),

@@ -23,7 +23,8 @@ from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, types_pb2
 MAX_MESSAGE_BYTES = 64 * 1024 * 1024
 _RANKING = {types_pb2.RANKING_CGR_PROBABILITY: "cgr_probability",
             types_pb2.RANKING_SCORER: "scorer", types_pb2.RANKING_UNSPECIFIED: "unspecified",
-            types_pb2.RANKING_CGR_TYPE_PRIOR: "cgr_type_prior"}
+            types_pb2.RANKING_CGR_TYPE_PRIOR: "cgr_type_prior",
+            types_pb2.RANKING_SCORER_TYPE_PRIOR: "scorer_type_prior"}
 
 
 class AdavlgError(RuntimeError):

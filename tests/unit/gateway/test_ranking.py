@@ -63,3 +63,12 @@ def test_without_a_scorer_model_the_type_prior_ranks() -> None:
     assert ranking == types_pb2.RANKING_CGR_TYPE_PRIOR
     # 0.9*0.1, 0.8*0.9, 0.7*0.5, 0.6*0.5
     assert [g.grasp_type for g in grasps] == ["pose2", "pose3", "pose4", "pose1"]
+
+
+def test_scorer_type_prior_keeps_stable_grasps_first_and_weighs_them_by_type() -> None:
+    planner = _planner([0.2, 0.7, 0.95, 0.6])
+    planner.scorer_ranking = "scorer_type_prior"
+    ranking, grasps = _rank(planner)
+    assert ranking == types_pb2.RANKING_SCORER_TYPE_PRIOR
+    # stable: pose2 0.7*0.8*0.9=0.50, pose3 0.95*0.7*0.5=0.33, pose4 0.6*0.6*0.5=0.18; pose1 last
+    assert [g.grasp_type for g in grasps] == ["pose2", "pose3", "pose4", "pose1"]

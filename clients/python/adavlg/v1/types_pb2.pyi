@@ -27,6 +27,7 @@ class Ranking(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     RANKING_CGR_PROBABILITY: _ClassVar[Ranking]
     RANKING_SCORER: _ClassVar[Ranking]
     RANKING_CGR_TYPE_PRIOR: _ClassVar[Ranking]
+    RANKING_SCORER_TYPE_PRIOR: _ClassVar[Ranking]
 DATA_TYPE_UNSPECIFIED: DataType
 DATA_TYPE_FLOAT32: DataType
 DATA_TYPE_FLOAT64: DataType
@@ -39,6 +40,7 @@ RANKING_UNSPECIFIED: Ranking
 RANKING_CGR_PROBABILITY: Ranking
 RANKING_SCORER: Ranking
 RANKING_CGR_TYPE_PRIOR: Ranking
+RANKING_SCORER_TYPE_PRIOR: Ranking
 
 class NdArray(_message.Message):
     __slots__ = ("data", "dtype", "shape")
