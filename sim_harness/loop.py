@@ -121,10 +121,10 @@ def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str 
         rec.plan_ms = (time.perf_counter() - t0) * 1000
         rec.stage_ms = result.stage_ms
         rec.request_id = result.request_id
-        rec.ranking = result.ranking
         rec.candidates = len(result)
         if not len(result):
             return rec
+        rec.ranking = result.ranking  # an empty answer ranked nothing
         g = result.grasps[0]
         command = GraspCommand.from_proto(g)
         rec.grasp_type, rec.score = g.grasp_type, float(g.score)

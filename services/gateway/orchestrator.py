@@ -184,18 +184,15 @@ class GraspPlanner:
         beta = from_ndarray(scored.stability, "scorer.stability", shape=(len(grasps),))
         contacts = from_ndarray(scored.contact_counts, "scorer.contact_counts",
                                 shape=(len(grasps),))
-        cgr_probability = [g.score for g in grasps]  # the mapper's score, before beta
         for g, b, c in zip(grasps, beta, contacts, strict=True):
             g.score = float(b)
             g.contact_count = int(c)
         priors = self.type_priors.get(hand) if self.scorer_ranking == "scorer_type_prior" else None
         if priors:
             # beta says whether a grasp holds under perturbation (and saturates near 1 for
-            # many); CGR probability x the type prior says how often such grasps survived the
-            # whole lift. Stable grasps still lead.
-            key = {id(g): b * p * priors.get(g.grasp_type, 0.5)
-                   for g, b, p in zip(grasps, beta, cgr_probability, strict=True)}
-            grasps.sort(key=lambda g: (g.score <= 0.5, -key[id(g)]))
+            # many); the type prior how often grasps of its type survived the whole lift in
+            # clutter. Stable grasps still lead.
+            grasps.sort(key=lambda g: (g.score <= 0.5, -g.score * priors.get(g.grasp_type, 0.5)))
             return types_pb2.RANKING_SCORER_TYPE_PRIOR, grasps
         # Stable grasps (beta > 0.5) first, each group by beta.
         grasps.sort(key=lambda g: (g.score <= 0.5, -g.score))

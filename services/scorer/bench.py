@@ -65,34 +65,46 @@ def models_beside(weights: Path, hands: list[str]) -> dict[str, dict[str, Path]]
     return out
 
 
-def throughput(weights: Path, root: Path, threads: int = 1,
-               max_candidates: int = 4096) -> dict[str, float]:
-    """HOI extraction + model, candidates per second, on the records of one split (object
-    clouds prepared beforehand, as the service receives them)."""
+def throughput(weights: Path, root: Path, threads: int = 1, objects_per_hand: int = 6,
+               candidates_per_request: int = 512) -> dict[str, float]:
+    """HOI extraction + model, candidates per second, for requests like the service gets:
+    the mapper's candidates (up to ``candidates_per_request``) on one object, for held-out
+    objects of every hand. Object clouds and candidates are prepared beforehand."""
     from services.hands.registry import load_hand
+    from services.mapper.core import CGRs, map_grasps
+    from services.perception.cgr import sample_antipodal_cgrs
     from services.scorer.hoi import extract_hoi
     from services.scorer.train import object_cloud, record_groups
 
     torch.set_num_threads(threads)
     model = load_model(weights)
-    records = load_records(root)
-    jobs, total = [], 0
-    for (hand, kind, seed, pos, quat), idx in record_groups(records).items():
-        jobs.append((load_hand(hand), np.array([records[i]["T_world_base"] for i in idx]),
-                     np.array([records[i]["q_full"] for i in idx]),
-                     *object_cloud(kind, seed, pos, quat)))
-        total += len(idx)
-        if total >= max_candidates:
-            break
-    for hand, *_ in jobs:
-        hand.surface_patches()  # built once per hand model, not per request
+    per_hand: dict[str, int] = {}
+    jobs = []
+    for (hand_name, kind, seed, pos, quat), _ in record_groups(load_records(root)).items():
+        if per_hand.get(hand_name, 0) >= objects_per_hand:
+            continue
+        hand = load_hand(hand_name)
+        pts, nrm = object_cloud(kind, seed, pos, quat)
+        cg = sample_antipodal_cgrs(pts.astype(np.float32), nrm.astype(np.float32),
+                                   np.ones(len(pts), np.int32))
+        if not len(cg):
+            continue
+        mapped = map_grasps(CGRs(cg.contact_points_m, cg.approaches, cg.baselines, cg.widths_m,
+                                 cg.probabilities), hand, scene_cloud_m=pts)
+        n = min(len(mapped.q_full), candidates_per_request)
+        if n:
+            hand.surface_patches()  # built once per hand model, not per request
+            jobs.append((hand, mapped.T_world_base[:n], mapped.q_full[:n], pts, nrm))
+            per_hand[hand_name] = per_hand.get(hand_name, 0) + 1
+    total = sum(len(j[1]) for j in jobs)
     t0 = time.perf_counter()
     for hand, T, q, pts, nrm in jobs:
         hoi = extract_hoi(hand, T, q, pts, nrm, workers=threads)
         predict(model, hoi.features, hoi.mask, hoi.up_base)
     seconds = time.perf_counter() - t0
     return {"candidates": total, "seconds": seconds, "candidates_per_s": total / seconds,
-            "torch_threads": threads, "objects": len(jobs)}
+            "torch_threads": threads, "requests": len(jobs),
+            "candidates_per_request": candidates_per_request}
 
 
 def roc_points(score: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -166,7 +178,8 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
     if roc_png is not None:
         plot_roc(curves, roc_png)
     speed_root = data_root / ("heldout" if "heldout" in data else next(iter(data)))
-    return {"rows": rows, "speed": throughput(weights, speed_root),
+    speed = throughput(weights, speed_root)
+    return {"rows": rows, "candidates_per_s": speed["candidates_per_s"], "speed": speed,
             "speed_2_threads": throughput(weights, speed_root, threads=2),
             "models": {k: {h: str(p) for h, p in v.items()} for k, v in kinds.items()}}
 
@@ -181,7 +194,8 @@ def markdown(result: dict[str, Any]) -> str:
              "trained on all four hands; *single*: trained on that hand only; "
              "*leave_one_hand_out*: trained on the other three hands, never on this one.", "",
              f"HOI + model: **{sp['candidates_per_s']:,.0f} candidates/s** with 1 torch "
-             f"thread ({sp['candidates']} held-out candidates on {sp['objects']} objects), "
+             f"thread ({sp['requests']} requests of up to {sp['candidates_per_request']} "
+             f"mapper candidates on held-out objects, {sp['candidates']} in all), "
              f"{sp2.get('candidates_per_s', float('nan')):,.0f}/s with 2.", "",
              "| hand | split | model | trials | positive | accuracy | balanced acc. | ROC-AUC |",
              "|---|---|---|---|---|---|---|---|"]

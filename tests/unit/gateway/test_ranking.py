@@ -70,5 +70,5 @@ def test_scorer_type_prior_keeps_stable_grasps_first_and_weighs_them_by_type() -
     planner.scorer_ranking = "scorer_type_prior"
     ranking, grasps = _rank(planner)
     assert ranking == types_pb2.RANKING_SCORER_TYPE_PRIOR
-    # stable: pose2 0.7*0.8*0.9=0.50, pose3 0.95*0.7*0.5=0.33, pose4 0.6*0.6*0.5=0.18; pose1 last
+    # stable: pose2 0.7*0.9=0.63, pose3 0.95*0.5=0.475, pose4 0.6*0.5=0.3; then pose1 (0.2)
     assert [g.grasp_type for g in grasps] == ["pose2", "pose3", "pose4", "pose1"]
