@@ -138,7 +138,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     # The type-prior ranking is what the gateway falls back to when no scorer model is served.
     env = {"cgr_type_prior": {"ADAVLG_SCORER_WEIGHTS": "none"},
            "scorer_type_prior": {"ADAVLG_GATEWAY_SCORER_RANKING": "scorer_type_prior"},
-           }.get(args.ranking, {})
+           "scorer": {"ADAVLG_GATEWAY_SCORER_RANKING": "scorer"}}[args.ranking]
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -302,7 +302,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=1_000_000)
     p.add_argument("--mode", default="cluttered", choices=["cluttered", "oracle_interface"])
     p.add_argument("--images", action="store_true", help="clutter: a PNG per trial")
-    p.add_argument("--ranking", default="scorer",
+    p.add_argument("--ranking", default="scorer_type_prior",
                    choices=["scorer", "scorer_type_prior", "cgr_type_prior"],
                    help="clutter: rank by the decision model, or by CGR x type prior (the "
                         "fallback without a scorer model)")

@@ -55,7 +55,10 @@ class GraspPlanner:
         self.budget_s = env_float("ADAVLG_GATEWAY_TIMEOUT_S", 30.0)
         self.scorer_budget_s = env_float("ADAVLG_SCORER_TIMEOUT_S", 10.0)
         self.type_priors = load_type_priors()
-        self.scorer_ranking = env_str("ADAVLG_GATEWAY_SCORER_RANKING", "scorer")
+        # "scorer_type_prior" (default): beta > 0.5 first, each group by beta x type prior
+        # (for hands with a measured prior); "scorer": by beta alone. Chosen on validation
+        # clutter scenes: 75.0 % vs 71.3 % (beta alone) vs 70.8 % (no scorer), 240 trials each.
+        self.scorer_ranking = env_str("ADAVLG_GATEWAY_SCORER_RANKING", "scorer_type_prior")
         self.candidate_pool = env_int("ADAVLG_GATEWAY_CANDIDATE_POOL", 512)
         self.default_candidates = env_int("ADAVLG_GATEWAY_MAX_GRASPS", 64)
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from adavlg.client import AdavlgError, GraspClient, cgr_array
+from services.gateway.orchestrator import load_type_priors
 from tests.boxes import BOX_SIZE_M, box_cgrs, box_surface
 from tests.conftest import Stack
 from tests.helpers import ROOT
@@ -59,13 +60,14 @@ def test_interface_mode_returns_ranked_executable_grasps(stack: Stack, hand: str
     resp = httpx.post(f"{stack.http_url}/v1/grasps", json=_body(hand), timeout=60)
     assert resp.status_code == 200, resp.text
     body = resp.json()
-    # The committed decision model ranks every hand's candidates.
-    assert body["ranking"] == "scorer" and body["mode"] == "interface"
+    # The committed decision model ranks every hand's candidates: stable (beta > 0.5) first,
+    # each group by beta x the hand's measured type prior.
+    assert body["ranking"] == "scorer_type_prior" and body["mode"] == "interface"
     grasps = body["grasps"]
     assert grasps, body
-    # Best first: the score is beta, and stable grasps (beta > 0.5) lead.
-    scores = [g["score"] for g in grasps]
-    assert scores == sorted(scores, reverse=True) and all(0 <= b <= 1 for b in scores)
+    priors = load_type_priors()[hand]
+    keys = [(g["score"] <= 0.5, -g["score"] * priors.get(g["grasp_type"], 0.5)) for g in grasps]
+    assert keys == sorted(keys) and all(0 <= g["score"] <= 1 for g in grasps)
     assert all(g["contact_count"] >= 0 for g in grasps)
     for g in grasps[:10]:
         T = np.array(g["T_world_base"])
@@ -102,7 +104,7 @@ def test_grpc_twin_plans_and_reports_field_violations(stack: Stack) -> None:
                                                               c["prob"]),
                                     object_normals=normals, table_z_m=0.0, max_candidates=20)
         assert 0 < len(res) <= 20
-        assert res.ranking == "scorer"
+        assert res.ranking == "scorer_type_prior"
         assert res.T_world_base.shape == (len(res), 4, 4)
         assert (res.T_world_base[:, 2, 3] > 0).all()  # hand base above the table
         bad_w = c["w"].copy()
@@ -125,5 +127,6 @@ def test_data_only_hand_is_served_without_code_change(stack: Stack) -> None:
     resp = httpx.post(f"{stack.http_url}/v1/grasps", json=_body(leap["name"]), timeout=60)
     assert resp.status_code == 200, resp.text
     assert resp.json()["grasps"]
-    # The scorer is hand-agnostic: it ranks a hand it was never trained on, untouched.
+    # The scorer is hand-agnostic: it ranks a hand it was never trained on (by beta alone:
+    # no type prior was measured for it).
     assert resp.json()["ranking"] == "scorer"

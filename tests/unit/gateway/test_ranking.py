@@ -51,7 +51,9 @@ def _rank(planner: GraspPlanner) -> tuple[int, list[types_pb2.HandGrasp]]:
 
 
 def test_scorer_beta_orders_candidates_and_reports_contacts() -> None:
-    ranking, grasps = _rank(_planner([0.2, 0.7, 0.95, 0.5]))
+    planner = _planner([0.2, 0.7, 0.95, 0.5])
+    planner.scorer_ranking = "scorer"
+    ranking, grasps = _rank(planner)
     assert ranking == types_pb2.RANKING_SCORER
     assert [g.grasp_type for g in grasps] == ["pose3", "pose2", "pose4", "pose1"]
     assert [round(g.score, 2) for g in grasps] == [0.95, 0.7, 0.5, 0.2]
@@ -66,9 +68,7 @@ def test_without_a_scorer_model_the_type_prior_ranks() -> None:
 
 
 def test_scorer_type_prior_keeps_stable_grasps_first_and_weighs_them_by_type() -> None:
-    planner = _planner([0.2, 0.7, 0.95, 0.6])
-    planner.scorer_ranking = "scorer_type_prior"
-    ranking, grasps = _rank(planner)
+    ranking, grasps = _rank(_planner([0.2, 0.7, 0.95, 0.6]))  # the default
     assert ranking == types_pb2.RANKING_SCORER_TYPE_PRIOR
     # stable: pose2 0.7*0.9=0.63, pose3 0.95*0.5=0.475, pose4 0.6*0.5=0.3; then pose1 (0.2)
     assert [g.grasp_type for g in grasps] == ["pose2", "pose3", "pose4", "pose1"]
