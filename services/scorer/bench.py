@@ -65,19 +65,14 @@ def models_beside(weights: Path, hands: list[str]) -> dict[str, dict[str, Path]]
     return out
 
 
-def throughput(weights: Path, root: Path, threads: int = 1, objects_per_hand: int = 6,
-               candidates_per_request: int = 512) -> dict[str, float]:
-    """HOI extraction + model, candidates per second, for requests like the service gets:
-    the mapper's candidates (up to ``candidates_per_request``) on one object, for held-out
-    objects of every hand. Object clouds and candidates are prepared beforehand."""
+def service_requests(root: Path, objects_per_hand: int = 6,
+                     candidates_per_request: int = 512) -> list[tuple]:
+    """Requests like the service gets: the mapper's candidates (up to
+    ``candidates_per_request``) on one object, for a few objects of every hand in ``root``."""
     from services.hands.registry import load_hand
-    from services.mapper.core import CGRs, map_grasps
-    from services.perception.cgr import sample_antipodal_cgrs
-    from services.scorer.hoi import extract_hoi
+    from services.scorer.datagen import antipodal_candidates
     from services.scorer.train import object_cloud, record_groups
 
-    torch.set_num_threads(threads)
-    model = load_model(weights)
     per_hand: dict[str, int] = {}
     jobs = []
     for (hand_name, kind, seed, pos, quat), _ in record_groups(load_records(root)).items():
@@ -85,17 +80,21 @@ def throughput(weights: Path, root: Path, threads: int = 1, objects_per_hand: in
             continue
         hand = load_hand(hand_name)
         pts, nrm = object_cloud(kind, seed, pos, quat)
-        cg = sample_antipodal_cgrs(pts.astype(np.float32), nrm.astype(np.float32),
-                                   np.ones(len(pts), np.int32))
-        if not len(cg):
-            continue
-        mapped = map_grasps(CGRs(cg.contact_points_m, cg.approaches, cg.baselines, cg.widths_m,
-                                 cg.probabilities), hand, scene_cloud_m=pts)
-        n = min(len(mapped.q_full), candidates_per_request)
-        if n:
+        _, mapped = antipodal_candidates(hand, pts, nrm)
+        if mapped is not None and len(mapped.q_full):
             hand.surface_patches()  # built once per hand model, not per request
-            jobs.append((hand, mapped.T_world_base[:n], mapped.q_full[:n], pts, nrm))
+            jobs.append((hand, mapped.T_world_base[:candidates_per_request],
+                         mapped.q_full[:candidates_per_request], pts, nrm))
             per_hand[hand_name] = per_hand.get(hand_name, 0) + 1
+    return jobs
+
+
+def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
+               candidates_per_request: int = 512) -> dict[str, float]:
+    """HOI extraction + model over prepared requests, candidates per second."""
+    from services.scorer.hoi import extract_hoi
+
+    torch.set_num_threads(threads)
     total = sum(len(j[1]) for j in jobs)
     t0 = time.perf_counter()
     for hand, T, q, pts, nrm in jobs:
@@ -154,12 +153,13 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
     rows: list[dict[str, Any]] = []
     baseline_thr: dict[tuple[str, str], float] = {}
     curves: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]] = {}
+    models = {p: load_model(p) for per_hand in kinds.values() for p in per_hand.values()}
     for split, ds in data.items():
         for kind, per_hand in kinds.items():
             cache: dict[Path, np.ndarray] = {}
             for hand, path in per_hand.items():
                 if path not in cache:
-                    cache[path] = predict(load_model(path), ds.features, ds.mask, ds.up_base)
+                    cache[path] = predict(models[path], ds.features, ds.mask, ds.up_base)
                 sel = ds.hands == hand
                 rows.append(_row(hand, split, kind, cache[path][sel], ds.labels[sel], 0.5))
                 curves[(split, hand, kind)] = (cache[path][sel], ds.labels[sel])
@@ -177,10 +177,10 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
                 curves[(split, hand, name)] = (score[sel], ds.labels[sel])
     if roc_png is not None:
         plot_roc(curves, roc_png)
-    speed_root = data_root / ("heldout" if "heldout" in data else next(iter(data)))
-    speed = throughput(weights, speed_root)
+    jobs = service_requests(data_root / ("heldout" if "heldout" in data else next(iter(data))))
+    speed = throughput(models[weights], jobs)
     return {"rows": rows, "candidates_per_s": speed["candidates_per_s"], "speed": speed,
-            "speed_2_threads": throughput(weights, speed_root, threads=2),
+            "speed_2_threads": throughput(models[weights], jobs, threads=2),
             "models": {k: {h: str(p) for h, p in v.items()} for k, v in kinds.items()}}
 
 

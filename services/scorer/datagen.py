@@ -61,12 +61,26 @@ def balanced_order(type_index: np.ndarray, n_types: int, limit: int,
     return order
 
 
+def antipodal_candidates(hand: Any, points_m: np.ndarray, normals: np.ndarray,
+                         table_z_m: float | None = None) -> tuple[Any, Any]:
+    """Antipodal CGRs sampled on an object cloud and the mapper's candidates for ``hand``
+    (``(cgrs, None)`` when the cloud has no antipodal pair)."""
+    from services.mapper.core import CGRs, map_grasps
+    from services.perception.cgr import sample_antipodal_cgrs
+
+    pts = np.asarray(points_m, np.float32)
+    cg = sample_antipodal_cgrs(pts, np.asarray(normals, np.float32), np.ones(len(pts), np.int32))
+    if not len(cg):
+        return cg, None
+    return cg, map_grasps(CGRs(cg.contact_points_m, cg.approaches, cg.baselines, cg.widths_m,
+                               cg.probabilities), hand, scene_cloud_m=np.asarray(points_m),
+                          table=table_z_m)
+
+
 def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
               split: str = "train") -> list[dict[str, Any]]:
     """All trials of one shard; a pure function of its arguments (reproducible)."""
     from services.hands.registry import load_hand
-    from services.mapper.core import CGRs, map_grasps
-    from services.perception.cgr import sample_antipodal_cgrs
     from sim_harness.execution import GraspCommand, HandAsset
     from sim_harness.objects import objects_for_split
     from sim_harness.trials import perturbation_trial
@@ -86,13 +100,9 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
         mesh, _ = world.object_mesh_world(body)
         pts, faces = mesh.sample(4000, return_index=True, seed=int(rng.integers(1 << 31)))
         nrm = mesh.face_normals[faces]
-        cg = sample_antipodal_cgrs(np.asarray(pts, np.float32), np.asarray(nrm, np.float32),
-                                   np.ones(len(pts), np.int32))
-        if not len(cg):
+        cg, mapped = antipodal_candidates(hand, pts, nrm, world.table.top_z_m)
+        if mapped is None:
             return records
-        mapped = map_grasps(CGRs(cg.contact_points_m, cg.approaches, cg.baselines,
-                                 cg.widths_m, cg.probabilities), hand,
-                            scene_cloud_m=np.asarray(pts), table=world.table.top_z_m)
         for k in balanced_order(mapped.grasp_type_index, len(hand.grasp_type_names), per_shard,
                                 rng):
             world.set_pose(body, pose.position_m, pose.orientation_xyzw)

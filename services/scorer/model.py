@@ -34,7 +34,6 @@ class ModelConfig:
     gravity: bool = True  # condition on world up in the hand frame (not in the paper)
     coord_scale_per_m: float = 20.0  # contact coordinates enter the network in units of 5 cm
     head_context: bool = True  # the head also sees phi(|X|) and up_base (not in the paper)
-    context: bool = False  # contacts see the whole contact set before pooling (not in the paper)
 
 
 class LocalAttention(nn.Module):
@@ -84,11 +83,6 @@ class DecisionModel(nn.Module):
                                    nn.Linear(dim, dim))
         self.blocks = nn.ModuleList(LocalAttention(dim, self.config.k)
                                     for _ in range(self.config.layers))
-        # k-NN attention only relates a contact to its neighbours, mostly on the same finger;
-        # stability is about contacts on opposite sides, so each contact also sees a global
-        # summary (PointNet-style max pool) and its offset from the contacts' centroid.
-        self.context = (nn.Sequential(nn.Linear(2 * dim + 3, dim), nn.ReLU(),
-                                      nn.Linear(dim, dim)) if self.config.context else None)
         self.phi = nn.Sequential(nn.Linear(1, 16), nn.ReLU(), nn.Linear(16, 16))
         self.psi = nn.Sequential(nn.Linear(3 * dim + 16, dim), nn.ReLU(), nn.Linear(dim, 3))
         head_in = dim + (16 + 3 if self.config.head_context else 0)
@@ -113,12 +107,6 @@ class DecisionModel(nn.Module):
             x = block(x, pos, mask)
         m = mask[..., None].float()
         n = m.sum(dim=1).clamp(min=1.0)
-        if self.context is not None:
-            g = x.masked_fill(~mask[..., None], -1e9).amax(dim=1)
-            g = torch.where(mask.any(dim=1, keepdim=True), g, torch.zeros_like(g))
-            centroid = (pos * m).sum(dim=1) / n
-            ctx = torch.cat([x, g[:, None].expand_as(x), pos - centroid[:, None]], dim=2)
-            x = (x + self.context(ctx)) * m
         u_mean = (x * m).sum(dim=1) / n
         u_max = x.masked_fill(~mask[..., None], -1e9).amax(dim=1)
         u_max = torch.where(mask.any(dim=1, keepdim=True), u_max, torch.zeros_like(u_max))

@@ -29,6 +29,7 @@ def outward_normals(points_m: np.ndarray) -> np.ndarray:
     n[flip] *= -1
     return n
 
+
 _FLOATS = ("float32", "float64")
 
 
@@ -81,16 +82,21 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         K = len(request.candidates)
         T = np.zeros((K, 4, 4))
         q = np.zeros((K, len(hand.joint_names)))
+        columns: dict[tuple[str, ...], np.ndarray] = {}  # candidates share a few name lists
         for k, g in enumerate(request.candidates):
             T[k] = pose_to_matrix(g.base_pose, f"candidates[{k}].base_pose")
             if len(g.joint_names) != len(g.joint_positions):
                 raise InvalidArgumentError.single(f"candidates[{k}].joint_positions",
                                                   "must match joint_names")
-            for name, v in zip(g.joint_names, g.joint_positions, strict=True):
-                if name not in index:
-                    raise InvalidArgumentError.single(f"candidates[{k}].joint_names",
-                                                      f"'{name}' is not a joint of {hand.name}")
-                q[k, index[name]] = v
+            names = tuple(g.joint_names)
+            if names not in columns:
+                unknown = [n for n in names if n not in index]
+                if unknown:
+                    raise InvalidArgumentError.single(
+                        f"candidates[{k}].joint_names",
+                        f"'{unknown[0]}' is not a joint of {hand.name}")
+                columns[names] = np.array([index[n] for n in names], np.int64)
+            q[k, columns[names]] = g.joint_positions
         hoi = extract_hoi(hand, T, q, pts, nrm, workers=self.threads)
         beta = predict(self.model, hoi.features, hoi.mask, hoi.up_base)
         return pb.ScoreResponse(request_id=current_request_id(),

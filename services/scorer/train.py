@@ -2,9 +2,9 @@
 
 The HOI of each trial is recomputed from its record: the object mesh from its spec at the
 recorded pose (ground truth is fine here: this is training/evaluation data), sampled into a
-surface cloud, against the hand at the recorded grasp. Training follows the paper: BCE, Adam
-(lr 1e-4, weight decay 0.05), cosine schedule, Gaussian noise 5 mm on coordinates and 0.02 on
-normals.
+surface cloud, against the hand at the recorded grasp. Training follows the paper (BCE, AdamW
+with weight decay 0.05, cosine schedule, Gaussian noise on coordinates and normals) except
+for the learning rate and noise level, which the CLI sets (see the model card).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import torch
 import torch.nn.functional as F
 
 from services.scorer.hoi import DELTA_D_M, extract_hoi
-from services.scorer.model import DecisionModel, ModelConfig
+from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 
 # Object clouds are sampled at the density perception delivers (one point per 3 mm voxel of
 # surface), so contact counts mean the same in training and in a served request.
@@ -276,7 +276,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
     save_model(model, out)
     scored = {"train_fit": train, **evals}
     card = {
-        "weights": str(out), "format": "adavlg.decision_model/2", "hands": hands,
+        "weights": str(out), "format": FORMAT, "hands": hands,
         "split": "train", "training_seconds": round(time.monotonic() - t0, 1),
         "data_per_hand": {h: {"trials": int((train.hands == h).sum()),
                               "positives": int(train.labels[train.hands == h].sum())}
