@@ -97,6 +97,10 @@ class SurfacePatches:
     link_patch_start: np.ndarray  # [L + 1]: link l owns patches link_patch_start[l:l+2]
     link_centre: np.ndarray  # [L, 3] bounding sphere of each link's samples (link frame)
     link_radius_m: np.ndarray  # [L] (0 for a link without samples)
+    # Offsets for triangle-inequality culling: a point's distance from its patch centre, a
+    # patch centre's distance from its link centre.
+    point_offset_m: np.ndarray  # [P], aligned with point_order
+    patch_offset_m: np.ndarray  # [Q]
 
 
 @dataclass
@@ -181,7 +185,7 @@ class HandModel:
         return pts, nrm, self.surface_link_index
 
     def surface_patches(self) -> SurfacePatches:
-        """The surface samples grouped into small patches (1.5 cm voxels of their link frame),
+        """The surface samples grouped into small patches (2 cm voxels of their link frame),
         each with a bounding sphere, so a proximity query can skip whole patches."""
         if self._patches is None:
             voxel = np.floor(self.surface_xyz_link / PATCH_VOXEL_M).astype(np.int64)
@@ -206,8 +210,11 @@ class HandModel:
                 xyz = self.surface_xyz_link[self.surface_link_index == i]
                 link_centre[i] = xyz.mean(axis=0)
                 link_radius[i] = np.linalg.norm(xyz - link_centre[i], axis=1).max()
+            point_offset = np.linalg.norm(
+                self.surface_xyz_link[order] - centre[patch_of_point[order]], axis=1)
+            patch_offset = np.linalg.norm(centre - link_centre[link], axis=1)
             self._patches = SurfacePatches(order, start, centre, radius, link, link_start,
-                                           link_centre, link_radius)
+                                           link_centre, link_radius, point_offset, patch_offset)
         return self._patches
 
     # ------------------------------------------------------------------ lookup

@@ -90,20 +90,30 @@ def service_requests(root: Path, objects_per_hand: int = 6,
 
 
 def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
-               candidates_per_request: int = 512) -> dict[str, float]:
-    """HOI extraction + model over prepared requests, candidates per second."""
+               concurrency: int = 1, candidates_per_request: int = 512) -> dict[str, float]:
+    """HOI extraction + model over prepared requests, candidates per second: ``threads``
+    torch/KD-tree threads per request, ``concurrency`` requests in flight (the service runs
+    each request in its own worker thread, so on N cores N requests proceed at once)."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from services.scorer.hoi import extract_hoi
+
+    def score(job: tuple) -> np.ndarray:
+        hand, T, q, pts, nrm = job
+        hoi = extract_hoi(hand, T, q, pts, nrm, workers=threads)
+        return predict(model, hoi.features, hoi.mask, hoi.up_base)
 
     torch.set_num_threads(threads)
     total = sum(len(j[1]) for j in jobs)
-    t0 = time.perf_counter()
-    for hand, T, q, pts, nrm in jobs:
-        hoi = extract_hoi(hand, T, q, pts, nrm, workers=threads)
-        predict(model, hoi.features, hoi.mask, hoi.up_base)
-    seconds = time.perf_counter() - t0
+    with torch.inference_mode(), ThreadPoolExecutor(concurrency) as pool:
+        score(jobs[0])  # warm-up (lazy allocations), not timed
+        t0 = time.perf_counter()
+        list(pool.map(score, jobs))
+        seconds = time.perf_counter() - t0
+    torch.set_num_threads(1)
     return {"candidates": total, "seconds": seconds, "candidates_per_s": total / seconds,
-            "torch_threads": threads, "requests": len(jobs),
-            "candidates_per_request": candidates_per_request}
+            "torch_threads": threads, "concurrent_requests": concurrency,
+            "requests": len(jobs), "candidates_per_request": candidates_per_request}
 
 
 def roc_points(score: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -178,14 +188,18 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
     if roc_png is not None:
         plot_roc(curves, roc_png)
     jobs = service_requests(data_root / ("heldout" if "heldout" in data else next(iter(data))))
-    speed = throughput(models[weights], jobs)
-    return {"rows": rows, "candidates_per_s": speed["candidates_per_s"], "speed": speed,
-            "speed_2_threads": throughput(models[weights], jobs, threads=2),
+    model = models[weights]
+    speed = [throughput(model, jobs, threads=t, concurrency=c)
+             for t, c in ((1, 1), (2, 1), (1, 2))]
+    # The figure that counts is the service as deployed: one thread per request, as many
+    # requests in flight as there are cores (2 here).
+    served = speed[2]
+    return {"rows": rows, "candidates_per_s": served["candidates_per_s"], "speed": speed,
             "models": {k: {h: str(p) for h, p in v.items()} for k, v in kinds.items()}}
 
 
 def markdown(result: dict[str, Any]) -> str:
-    sp, sp2 = result["speed"], result.get("speed_2_threads", {})
+    sp = result["speed"]
     lines = ["![ROC curves on held-out objects](scorer.png)", "",
              f"Weights `{result.get('weights', '')}`; `{result.get('command', '')}`; commit "
              f"`{result.get('commit', '')}`.", "",
@@ -193,10 +207,13 @@ def markdown(result: dict[str, Any]) -> str:
              "accurate one on validation, per hand, reused on held-out. *joint*: one model "
              "trained on all four hands; *single*: trained on that hand only; "
              "*leave_one_hand_out*: trained on the other three hands, never on this one.", "",
-             f"HOI + model: **{sp['candidates_per_s']:,.0f} candidates/s** with 1 torch "
-             f"thread ({sp['requests']} requests of up to {sp['candidates_per_request']} "
-             f"mapper candidates on held-out objects, {sp['candidates']} in all), "
-             f"{sp2.get('candidates_per_s', float('nan')):,.0f}/s with 2.", "",
+             f"HOI + model on {sp[0]['requests']} service-like requests (up to "
+             f"{sp[0]['candidates_per_request']} mapper candidates on a held-out object, "
+             f"{sp[0]['candidates']} in all): **{result['candidates_per_s']:,.0f} candidates/s** "
+             "as served (one thread per request, 2 requests in flight on the 2 cores); "
+             + "; ".join(f"{s['candidates_per_s']:,.0f}/s with {s['torch_threads']} thread(s) "
+                         f"x {s['concurrent_requests']} request(s) in flight" for s in sp)
+             + ".", "",
              "| hand | split | model | trials | positive | accuracy | balanced acc. | ROC-AUC |",
              "|---|---|---|---|---|---|---|---|"]
     for r in sorted(result["rows"], key=lambda r: (r["split"], r["hand"], r["model"])):

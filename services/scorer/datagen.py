@@ -133,7 +133,9 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
     todo = []
     for hand in hands:
         (out_dir / hand).mkdir(parents=True, exist_ok=True)
-        for s in range(shards_per_hand):
+    # shard-major order: an interrupted run leaves every hand with about as many new trials
+    for s in range(shards_per_hand):
+        for hand in hands:
             path = out_dir / hand / f"shard_{s:05d}.jsonl"
             if not path.exists():  # resumable: finished shards stay
                 todo.append((hand, s, path))

@@ -48,15 +48,16 @@ def _expand(start: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarray,
           centre_link: np.ndarray, reach_m: np.ndarray, ids: np.ndarray, workers: int = 1,
-          ) -> tuple[np.ndarray, np.ndarray]:
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The (k, ids) rows whose sphere -- centre in frame ``link`` of candidate ``k``, radius
-    ``reach_m`` -- holds an object point (all arguments aligned row by row)."""
+    ``reach_m`` -- holds an object point (all arguments aligned row by row), with the
+    distance from each kept centre to its nearest object point."""
     Tw = T_world_link[k, link]
     c_w = np.einsum("nij,nj->ni", Tw[:, :3, :3], centre_link) + Tw[:, :3, 3]
     d, _ = tree.query(c_w, k=1, distance_upper_bound=float(reach_m.max(initial=0.0)),
                       workers=workers)
     keep = d <= reach_m
-    return k[keep], ids[keep]
+    return k[keep], ids[keep], d[keep]
 
 
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
@@ -74,7 +75,9 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     up = T[:, 2, :3].astype(np.float32)  # R_world_base^T e_z: row 2 of R_world_base
     if K == 0 or len(obj_p) == 0:
         return HoiBatch(feats, mask, np.zeros(K, np.int32), up)
-    tree = tree or cKDTree(obj_p)
+    # Bigger, unbalanced leaves: the queries are short-range and spatially coherent, so fewer
+    # node visits beat tighter boxes (about 6 % faster here than the defaults).
+    tree = tree or cKDTree(obj_p, leafsize=64, balanced_tree=False)
     T_base_link = hand.link_poses(np.asarray(q_full), hand.geom_links)  # [K, L, 4, 4]
     T_world_link = T[:, None] @ T_base_link
     # Most of the hand of most candidates is nowhere near the object. Bounding spheres skip it
@@ -82,12 +85,19 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     pt = hand.surface_patches()
     L = T_base_link.shape[1]
     k0, l0 = np.repeat(np.arange(K), L), np.tile(np.arange(L), K)
-    k_l, l_l = _near(tree, T_world_link, k0, l0, pt.link_centre[l0],
-                     pt.link_radius_m[l0] + delta_d_m, l0, workers)
+    k_l, l_l, d_l = _near(tree, T_world_link, k0, l0, pt.link_centre[l0],
+                          pt.link_radius_m[l0] + delta_d_m, l0, workers)
+    # Triangle inequality, exact: a patch (point) cannot reach the object when its enclosing
+    # link's (patch's) centre clears the object by more than its offset from that centre
+    # plus its reach -- dropped before its own query.
     pair, q = _expand(pt.link_patch_start, l_l)
-    k_q, q_q = _near(tree, T_world_link, k_l[pair], pt.link[q], pt.centre[q],
-                     pt.radius_m[q] + delta_d_m, q, workers)
+    near = d_l[pair] - pt.patch_offset_m[q] <= pt.radius_m[q] + delta_d_m
+    pair, q = pair[near], q[near]
+    k_q, q_q, d_q = _near(tree, T_world_link, k_l[pair], pt.link[q], pt.centre[q],
+                          pt.radius_m[q] + delta_d_m, q, workers)
     pair, within = _expand(pt.start, q_q)
+    near = d_q[pair] - pt.point_offset_m[within] <= delta_d_m
+    pair, within = pair[near], within[near]
     p_all = pt.point_order[within]
     k_all = k_q[pair]
     Tw = T_world_link[k_all, hand.surface_link_index[p_all]]

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -34,6 +35,15 @@ class ModelConfig:
     gravity: bool = True  # condition on world up in the hand frame (not in the paper)
     coord_scale_per_m: float = 20.0  # contact coordinates enter the network in units of 5 cm
     head_context: bool = True  # the head also sees phi(|X|) and up_base (not in the paper)
+
+
+def _nearest(d: torch.Tensor, k: int) -> torch.Tensor:
+    """Indices of the k smallest entries along the last axis, in no particular order. On a
+    CPU numpy's introselect is about 3x faster than torch.topk here; ties may pick another
+    (equally near) neighbour."""
+    if d.device.type == "cpu" and not d.requires_grad:
+        return torch.from_numpy(np.argpartition(d.numpy(), k - 1, axis=-1)[..., :k])
+    return d.topk(k, dim=-1, largest=False, sorted=False).indices
 
 
 class LocalAttention(nn.Module):
@@ -59,16 +69,22 @@ class LocalAttention(nn.Module):
         B, M, C = x.shape
         H, k = self.heads, min(self.k, M)
         d = torch.cdist(pos, pos).masked_fill(~mask[:, None, :], float("inf"))
-        idx = d.topk(k, dim=2, largest=False).indices  # [B, M, k]
+        idx = _nearest(d, k)  # [B, M, k]
         allowed = torch.zeros(B, M, M, dtype=torch.bool, device=x.device).scatter_(2, idx, True)
         allowed &= mask[:, None, :]
         allowed |= torch.eye(M, dtype=torch.bool, device=x.device)  # padding rows: no NaN
-        # b_h . (p_i - p_j): a per-head bias linear in the relative position.
-        b = self.pos_bias(pos).transpose(1, 2)  # [B, H, M]
-        bias = (b[..., :, None] - b[..., None, :]).masked_fill(~allowed[:, None], float("-inf"))
+        # The bias b_h . (p_i - p_j): its p_i part is constant along each softmax row and
+        # cancels, so only -b_h . p_j remains -- folded into the keys as one extra channel
+        # (q gets a matching constant), which keeps the mask a [B, 1, M, M] boolean.
+        b = self.pos_bias(pos).transpose(1, 2)[..., None]  # [B, H, M, 1]
         q, kk, v = (t.reshape(B, M, H, C // H).transpose(1, 2)
                     for t in self.qkv(x).split(C, dim=2))
-        att = F.scaled_dot_product_attention(q, kk, v, attn_mask=bias)  # [B, H, M, C/H]
+        scale = (C // H) ** -0.5
+        q = torch.cat([q, torch.full_like(b, 1.0 / scale)], dim=3)
+        kk = torch.cat([kk, -b], dim=3)
+        v = F.pad(v, (0, 1))
+        att = F.scaled_dot_product_attention(q, kk, v, attn_mask=allowed[:, None],
+                                             scale=scale)[..., :-1]  # [B, H, M, C/H]
         x = self.norm1(x + self.out(att.transpose(1, 2).reshape(B, M, C)))
         x = self.norm2(x + self.ffn(x))
         return x * mask[..., None]
