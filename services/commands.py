@@ -206,17 +206,25 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers)
     out = Path(args.out)
     if args.suite:
-        jobs = [(all_hands, out)]
-        jobs += [([h], out.parent / f"single_{h}.pt") for h in all_hands]
-        jobs += [([o for o in all_hands if o != h], out.parent / f"loho_{h}.pt")
-                 for h in all_hands]
+        kinds = set(args.suite.split(","))
+        unknown = kinds - {"joint", "single", "loho"}
+        if unknown:
+            raise SystemExit(f"--suite: unknown model kind {sorted(unknown)[0]!r} "
+                             "(joint, single, loho)")
+        jobs = [(all_hands, out)] if "joint" in kinds else []
+        if "single" in kinds:
+            jobs += [([h], out.parent / f"single_{h}.pt") for h in all_hands]
+        if "loho" in kinds:
+            jobs += [([o for o in all_hands if o != h], out.parent / f"loho_{h}.pt")
+                     for h in all_hands]
     else:
         jobs = [(args.hands.split(",") if args.hands else all_hands, out)]
     for hands, path in jobs:
         print(f"training {path} on {','.join(hands)}", file=sys.stderr)
         card = train_with_card(ds, hands, path, config, args.epochs, args.lr, evals,
                                {"data": args.data, "command": " ".join(["adavlg", *sys.argv[1:]]),
-                                **run_provenance()}, args.coord_noise_m)
+                                **run_provenance()}, args.coord_noise_m,
+                               args.contact_dropout)
         print(json.dumps({"weights": card["weights"], "hands": hands,
                           "eval": card["eval"]}, indent=2))
     return 0
@@ -228,7 +236,7 @@ def cmd_scorer_eval(args: argparse.Namespace) -> int:
 
     model = load_model(Path(args.weights))
     ds = build_dataset(load_records(Path(args.data)))
-    rows = evaluate(predict(model, ds.features, ds.mask, ds.up_base), ds)
+    rows = evaluate(predict(model, ds.features, ds.mask, ds.up_grasp), ds)
     print(json.dumps({"weights": args.weights, "data": args.data, "per_hand": rows}, indent=2))
     return 0
 
@@ -258,8 +266,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--lr", type=float, default=3e-3)
     t.add_argument("--coord-noise-m", type=float, default=0.005,
                    help="training noise on contact coordinates (the paper: 5 mm)")
-    t.add_argument("--suite", action="store_true",
-                   help="also single_<hand>.pt and loho_<hand>.pt beside --out")
+    t.add_argument("--contact-dropout", type=float, default=0.0,
+                   help="drop up to this fraction of each training sample's contacts")
+    t.add_argument("--suite", nargs="?", const="joint,single,loho", default=None,
+                   help="also single_<hand>.pt and loho_<hand>.pt beside --out; a "
+                        "comma list (joint,single,loho) trains only those kinds, e.g. to "
+                        "split the suite over two processes")
     t.add_argument("--dim", type=int, default=32, help="feature width")
     t.add_argument("--k", type=int, default=8, help="attention neighbours")
     t.add_argument("--layers", type=int, default=1, help="attention blocks")

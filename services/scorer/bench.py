@@ -80,11 +80,13 @@ def service_requests(root: Path, objects_per_hand: int = 6,
             continue
         hand = load_hand(hand_name)
         pts, nrm = object_cloud(kind, seed, pos, quat)
-        _, mapped = antipodal_candidates(hand, pts, nrm)
+        cg, mapped = antipodal_candidates(hand, pts, nrm)
         if mapped is not None and len(mapped.q_full):
             hand.surface_patches()  # built once per hand model, not per request
-            jobs.append((hand, mapped.T_world_base[:candidates_per_request],
-                         mapped.q_full[:candidates_per_request], pts, nrm))
+            n = candidates_per_request
+            types = [mapped.grasp_type_names[t] for t in mapped.grasp_type_index[:n]]
+            jobs.append((hand, mapped.T_world_base[:n], mapped.q_full[:n], types,
+                         cg.widths_m[mapped.cgr_index[:n]], pts, nrm))
             per_hand[hand_name] = per_hand.get(hand_name, 0) + 1
     return jobs
 
@@ -96,12 +98,13 @@ def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
     each request in its own worker thread, so on N cores N requests proceed at once)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from services.scorer.hoi import extract_hoi
+    from services.scorer.hoi import extract_hoi, grasp_frames
 
     def score(job: tuple) -> np.ndarray:
-        hand, T, q, pts, nrm = job
-        hoi = extract_hoi(hand, T, q, pts, nrm, workers=threads)
-        return predict(model, hoi.features, hoi.mask, hoi.up_base)
+        hand, T, q, types, width_m, pts, nrm = job
+        hoi = extract_hoi(hand, T, q, grasp_frames(hand, types, width_m), pts, nrm,
+                          workers=threads)
+        return predict(model, hoi.features, hoi.mask, hoi.up_grasp)
 
     torch.set_num_threads(threads)
     total = sum(len(j[1]) for j in jobs)
@@ -169,7 +172,7 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
             cache: dict[Path, np.ndarray] = {}
             for hand, path in per_hand.items():
                 if path not in cache:
-                    cache[path] = predict(models[path], ds.features, ds.mask, ds.up_base)
+                    cache[path] = predict(models[path], ds.features, ds.mask, ds.up_grasp)
                 sel = ds.hands == hand
                 rows.append(_row(hand, split, kind, cache[path][sel], ds.labels[sel], 0.5))
                 curves[(split, hand, kind)] = (cache[path][sel], ds.labels[sel])

@@ -4,9 +4,12 @@ base_hoi_representation_definition), vectorised over candidates.
 For each candidate (T_world_base, q_full): hand surface points and normals by batched FK; the
 object points within delta_d of the hand are the contacts X, each paired with its nearest hand
 point. The object-centric feature cloud per candidate is ``[p_o | n_o, p_h, n_h]``
-(|X| x (3 + 9)), expressed in the candidate's hand base frame so the model sees the grasp, not
-where it stands in the world -- except for one thing the world frame adds: which way gravity
-pulls (``up_base``), since a grasp that holds an object from above can drop it from the side.
+(|X| x (3 + 9)), expressed in the candidate's grasp frame -- the palm contact frame (PCF) of
+its grasp type at its width: x = closing direction, z = approach, origin between the contact
+sides -- so the model sees the grasp, not where it stands in the world nor how a hand's URDF
+happens to orient its base (approach +z on one hand, -x on another; a model cannot transfer
+across hands in base-frame coordinates). The world frame adds one thing: which way gravity
+pulls (``up_grasp``), since a grasp that holds an object from above can drop it from the side.
 
 One KD-tree over the object answers every hand point of every candidate at once (bounded by
 delta_d), so the cost grows with contacts, not with hand x object point pairs.
@@ -14,6 +17,7 @@ delta_d), so the cost grows with contacts, not with hand x object point pairs.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,10 +32,10 @@ DELTA_D_M = 0.01
 class HoiBatch:
     """Contacts of K candidates, padded to ``max_contacts``."""
 
-    features: np.ndarray  # float32 [K, M, 12]: p_o, n_o, p_h, n_h in the hand base frame
+    features: np.ndarray  # float32 [K, M, 12]: p_o (m), n_o, p_h (m), n_h in the grasp frame
     mask: np.ndarray  # bool [K, M], True = a real contact pair
     counts: np.ndarray  # int32 [K], |X| per candidate (before truncation to M)
-    up_base: np.ndarray  # float32 [K, 3]: world +z (against gravity) in the hand base frame
+    up_grasp: np.ndarray  # float32 [K, 3]: world +z (against gravity) in the grasp frame
 
     def __len__(self) -> int:
         return len(self.counts)
@@ -60,19 +64,38 @@ def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarr
     return k[keep], ids[keep], d[keep]
 
 
+def grasp_frames(hand: HandModel, grasp_types: Sequence[str], width_m: np.ndarray,
+                 ) -> np.ndarray:
+    """T_base_grasp [K, 4, 4]: the PCF of each candidate's grasp type at its width (clamped
+    to the type's range) in the hand base frame. Raises KeyError naming an unknown type."""
+    names = hand.grasp_type_names
+    index = {n: i for i, n in enumerate(names)}
+    unknown = [t for t in grasp_types if t not in index]
+    if unknown:
+        raise KeyError(unknown[0])
+    types = np.array([index[t] for t in grasp_types], np.int64)
+    if not len(types):
+        return np.zeros((0, 4, 4))
+    return hand.lookup(types, np.asarray(width_m, np.float64))[1]
+
+
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
-                object_points_m: np.ndarray, object_normals: np.ndarray,
-                delta_d_m: float = DELTA_D_M, max_contacts: int = 64,
-                tree: cKDTree | None = None, workers: int = 1) -> HoiBatch:
-    """HOI of K candidates against one object cloud (world frame); ``workers`` threads for
-    the nearest-neighbour queries."""
+                T_base_grasp: np.ndarray, object_points_m: np.ndarray,
+                object_normals: np.ndarray, delta_d_m: float = DELTA_D_M,
+                max_contacts: int = 64, tree: cKDTree | None = None, workers: int = 1,
+                ) -> HoiBatch:
+    """HOI of K candidates against one object cloud (world frame), in each candidate's grasp
+    frame ``T_base_grasp`` (see `grasp_frames`); ``workers`` threads for the
+    nearest-neighbour queries."""
     T = np.asarray(T_world_base, np.float64)
     K = len(T)
     obj_p = np.asarray(object_points_m, np.float64)
     obj_n = np.asarray(object_normals, np.float64)
     feats = np.zeros((K, max_contacts, 12), np.float32)
     mask = np.zeros((K, max_contacts), bool)
-    up = T[:, 2, :3].astype(np.float32)  # R_world_base^T e_z: row 2 of R_world_base
+    T_bg = np.asarray(T_base_grasp, np.float64)
+    T_wg = T @ T_bg
+    up = T_wg[:, 2, :3].astype(np.float32)  # R_world_grasp^T e_z: row 2 of R_world_grasp
     if K == 0 or len(obj_p) == 0:
         return HoiBatch(feats, mask, np.zeros(K, np.int32), up)
     # Bigger, unbalanced leaves: the queries are short-range and spatially coherent, so fewer
@@ -107,8 +130,11 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     if not len(hit):
         return HoiBatch(feats, mask, np.zeros(K, np.int32), up)
     k_idx, p_idx, o_hit, d_hit = k_all[hit], p_all[hit], o_idx[hit], dist[hit]
-    # One pair per (candidate, object point): the nearest hand point that reached it.
-    order = np.lexsort((d_hit, o_hit, k_idx))
+    # One pair per (candidate, object point): the nearest hand point that reached it. Pairs
+    # are ordered by a fixed random rank of the object point, so the max_contacts kept are a
+    # uniform subset whatever order the cloud comes in (a depth image's is row by row).
+    rank = np.random.default_rng(0).permutation(len(obj_p))
+    order = np.lexsort((d_hit, rank[o_hit], k_idx))
     k_s, o_s, p_s = k_idx[order], o_hit[order], p_idx[order]
     first = np.ones(len(k_s), bool)
     first[1:] = (k_s[1:] != k_s[:-1]) | (o_s[1:] != o_s[:-1])
@@ -119,12 +145,12 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     slot = np.arange(len(k_s)) - starts[k_s]
     keep = slot < max_contacts
     k_s, o_s, p_s, slot = k_s[keep], o_s[keep], p_s[keep], slot[keep]
-    R_bw = np.swapaxes(T[k_s, :3, :3], 1, 2)  # world -> base rotation per pair
-    po = np.einsum("nij,nj->ni", R_bw, obj_p[o_s] - T[k_s, :3, 3])
-    no = np.einsum("nij,nj->ni", R_bw, obj_n[o_s])
-    T_bl = T_base_link[k_s, hand.surface_link_index[p_s]]
-    ph = np.einsum("nij,nj->ni", T_bl[:, :3, :3], hand.surface_xyz_link[p_s]) + T_bl[:, :3, 3]
-    nh = np.einsum("nij,nj->ni", T_bl[:, :3, :3], hand.surface_normal_link[p_s])
+    R_gw = np.swapaxes(T_wg[k_s, :3, :3], 1, 2)  # world -> grasp rotation per pair
+    po = np.einsum("nij,nj->ni", R_gw, obj_p[o_s] - T_wg[k_s, :3, 3])
+    no = np.einsum("nij,nj->ni", R_gw, obj_n[o_s])
+    T_gl = np.linalg.inv(T_bg)[k_s] @ T_base_link[k_s, hand.surface_link_index[p_s]]
+    ph = np.einsum("nij,nj->ni", T_gl[:, :3, :3], hand.surface_xyz_link[p_s]) + T_gl[:, :3, 3]
+    nh = np.einsum("nij,nj->ni", T_gl[:, :3, :3], hand.surface_normal_link[p_s])
     feats[k_s, slot] = np.concatenate([po, no, ph, nh], axis=1)
     mask[k_s, slot] = True
     return HoiBatch(feats, mask, counts, up)

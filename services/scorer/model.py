@@ -22,7 +22,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-FORMAT = "adavlg.decision_model/2"
+FORMAT = "adavlg.decision_model/3"  # /3: HOI in the grasp (PCF) frame
 # The joint model the scorer serves unless ADAVLG_SCORER_WEIGHTS names another file.
 SERVED_WEIGHTS = Path(__file__).resolve().parents[2] / "data/scorer/models/decision_model.pt"
 
@@ -34,7 +34,7 @@ class ModelConfig:
     k: int = 8
     gravity: bool = True  # condition on world up in the hand frame (not in the paper)
     coord_scale_per_m: float = 20.0  # contact coordinates enter the network in units of 5 cm
-    head_context: bool = True  # the head also sees phi(|X|) and up_base (not in the paper)
+    head_context: bool = True  # the head also sees phi(|X|) and up_grasp (not in the paper)
 
 
 def _nearest(d: torch.Tensor, k: int) -> torch.Tensor:
@@ -105,19 +105,19 @@ class DecisionModel(nn.Module):
         self.head = nn.Sequential(nn.Linear(head_in, dim), nn.ReLU(), nn.Linear(dim, 1))
 
     def forward(self, features: torch.Tensor, mask: torch.Tensor,
-                up_base: torch.Tensor | None = None) -> torch.Tensor:
-        """features [B, M, 12] (xyz first), mask [B, M], up_base [B, 3] (world +z in the hand
-        base frame; required when config.gravity) -> logits [B] (beta = sigmoid)."""
+                up_grasp: torch.Tensor | None = None) -> torch.Tensor:
+        """features [B, M, 12] (xyz first, grasp frame), mask [B, M], up_grasp [B, 3] (world +z
+        in the grasp frame; required when config.gravity) -> logits [B] (beta = sigmoid)."""
         # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer.
         scale = torch.ones(features.shape[-1], dtype=features.dtype, device=features.device)
         scale[0:3] = scale[6:9] = self.config.coord_scale_per_m
         features = features * scale
         pos = features[..., :3]
         if self.config.gravity:
-            if up_base is None:
-                raise ValueError("this decision model needs up_base (config.gravity)")
-            features = torch.cat([features, up_base[:, None].expand(-1, features.shape[1], -1)],
-                                 dim=2)
+            if up_grasp is None:
+                raise ValueError("this decision model needs up_grasp (config.gravity)")
+            features = torch.cat(
+                [features, up_grasp[:, None].expand(-1, features.shape[1], -1)], dim=2)
         x = self.embed(features) * mask[..., None]
         for block in self.blocks:
             x = block(x, pos, mask)
@@ -133,7 +133,7 @@ class DecisionModel(nn.Module):
         if self.config.head_context:
             # CAMP only lets |X| re-weight the pooled vectors; the contact count itself, and
             # which way gravity pulls, predict stability directly.
-            up = up_base if up_base is not None else torch.zeros_like(z[:, :3])
+            up = up_grasp if up_grasp is not None else torch.zeros_like(z[:, :3])
             z = torch.cat([z, card, up], dim=1)
         return self.head(z)[:, 0]
 

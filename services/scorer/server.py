@@ -63,7 +63,7 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
 
     def _score(self, request: pb.ScoreRequest) -> pb.ScoreResponse:
         from services.hands.registry import list_hands, load_hand
-        from services.scorer.hoi import extract_hoi
+        from services.scorer.hoi import extract_hoi, grasp_frames
         from services.scorer.train import predict
 
         try:
@@ -97,8 +97,18 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                         f"'{unknown[0]}' is not a joint of {hand.name}")
                 columns[names] = np.array([index[n] for n in names], np.int64)
             q[k, columns[names]] = g.joint_positions
-        hoi = extract_hoi(hand, T, q, pts, nrm, workers=self.threads)
-        beta = predict(self.model, hoi.features, hoi.mask, hoi.up_base)
+        try:
+            frames = grasp_frames(hand, [g.grasp_type for g in request.candidates],
+                                  np.array([g.width_m for g in request.candidates]))
+        except KeyError as exc:
+            k = [g.grasp_type for g in request.candidates].index(exc.args[0])
+            problem = (f"'{exc.args[0]}' is not a grasp type of {hand.name}" if exc.args[0]
+                       else "required: the HOI is expressed in the grasp type's contact frame")
+            raise InvalidArgumentError.single(
+                f"candidates[{k}].grasp_type",
+                f"{problem}; known: {', '.join(hand.grasp_type_names)}") from exc
+        hoi = extract_hoi(hand, T, q, frames, pts, nrm, workers=self.threads)
+        beta = predict(self.model, hoi.features, hoi.mask, hoi.up_grasp)
         return pb.ScoreResponse(request_id=current_request_id(),
                                 stability=to_ndarray(beta.astype(np.float32)),
                                 contact_counts=to_ndarray(hoi.counts.astype(np.int32)),

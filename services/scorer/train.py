@@ -10,6 +10,7 @@ for the learning rate and noise level, which the CLI sets (see the model card).
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from collections import defaultdict
@@ -21,7 +22,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from services.scorer.hoi import DELTA_D_M, extract_hoi
+from services.scorer.hoi import DELTA_D_M, extract_hoi, grasp_frames
 from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 
 # Object clouds are sampled at the density perception delivers (one point per 3 mm voxel of
@@ -29,7 +30,8 @@ from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 OBJECT_SPACING_M = 0.003
 OBJECT_SAMPLES_MAX = 16384
 # What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
-HOI_CACHE_VERSION = f"hoi/2 delta_d={DELTA_D_M} spacing={OBJECT_SPACING_M} max_contacts=64"
+HOI_CACHE_VERSION = (f"hoi/4 grasp-frame random-subset delta_d={DELTA_D_M} "
+                     f"spacing={OBJECT_SPACING_M} max_contacts=64")
 
 
 @dataclass
@@ -39,11 +41,11 @@ class HoiDataset:
     labels: np.ndarray  # float32 [N]
     hands: np.ndarray  # str [N]
     cgr_probability: np.ndarray  # float32 [N], NaN where the record predates the field
-    up_base: np.ndarray  # float32 [N, 3], world +z in the hand base frame
+    up_grasp: np.ndarray  # float32 [N, 3], world +z in each trial's grasp frame
 
     def subset(self, keep: np.ndarray) -> HoiDataset:
         return HoiDataset(self.features[keep], self.mask[keep], self.labels[keep],
-                          self.hands[keep], self.cgr_probability[keep], self.up_base[keep])
+                          self.hands[keep], self.cgr_probability[keep], self.up_grasp[keep])
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -90,11 +92,13 @@ def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
     for (hand_name, kind, seed, pos, quat), idx in record_groups(records).items():
         pts, nrm = object_cloud(kind, seed, pos, quat)
         hand = load_hand(hand_name)
+        frames = grasp_frames(hand, [records[i]["grasp_type"] for i in idx],
+                              np.array([records[i]["width_m"] for i in idx]))
         hoi = extract_hoi(hand, np.array([records[i]["T_world_base"] for i in idx]),
-                          np.array([records[i]["q_full"] for i in idx]), pts, nrm)
+                          np.array([records[i]["q_full"] for i in idx]), frames, pts, nrm)
         feats.append(hoi.features)
         masks.append(hoi.mask)
-        ups.append(hoi.up_base)
+        ups.append(hoi.up_grasp)
         order.extend(idx)
     recs = [records[i] for i in order]
     if not recs:
@@ -109,15 +113,19 @@ def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
 
 
 def save_dataset(ds: HoiDataset, path: Path) -> None:
-    np.savez_compressed(path, features=ds.features, mask=ds.mask, labels=ds.labels,
+    """Written beside ``path`` and renamed over it: a reader (another training process) sees
+    the old cache or the new one, never half a file."""
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+    np.savez_compressed(tmp, features=ds.features, mask=ds.mask, labels=ds.labels,
                         hands=ds.hands, cgr_probability=ds.cgr_probability,
-                        up_base=ds.up_base, version=np.array(HOI_CACHE_VERSION))
+                        up_grasp=ds.up_grasp, version=np.array(HOI_CACHE_VERSION))
+    os.replace(tmp, path)
 
 
 def load_dataset(path: Path) -> HoiDataset:
     with np.load(path, allow_pickle=False) as z:
         return HoiDataset(z["features"], z["mask"], z["labels"], z["hands"],
-                          z["cgr_probability"], z["up_base"])
+                          z["cgr_probability"], z["up_grasp"])
 
 
 def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator,
@@ -130,23 +138,29 @@ def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator,
     return (features + noise) * mask[..., None]
 
 
-def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
-    """Per-sample loss weights: within each hand positives and negatives weigh the same, and
-    every hand weighs the same (the data has 15-70 % positives depending on the hand)."""
+def balanced_weights(labels: np.ndarray, hands: np.ndarray, classes: bool = True,
+                     ) -> np.ndarray:
+    """Per-sample loss weights: every hand weighs the same (the hands have different amounts
+    of data) and, with ``classes``, within each hand positives and negatives weigh the same
+    (the data has 15-80 % positives depending on the hand). Without it beta is calibrated to
+    each hand's own success rate, which is what accuracy at beta > 0.5 rewards."""
     w = np.zeros(len(labels), np.float32)
     names = np.unique(hands)
     for h in names:
-        for y in (0.0, 1.0):
-            sel = (hands == h) & ((labels > 0.5) == (y > 0.5))
+        groups = ((hands == h) & (labels > 0.5), (hands == h) & (labels <= 0.5)) if classes \
+            else ((hands == h),)
+        for sel in groups:
             if sel.any():
-                w[sel] = 1.0 / sel.sum()
+                w[sel] = 1.0 / sel.sum() / len(groups)
     return w * len(labels) / max(w.sum(), 1e-12)
 
 
 def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 1e-3,
                 weight_decay: float = 0.05, seed: int = 0,
                 config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
-                ) -> DecisionModel:
+                class_balance: bool = True, contact_dropout: float = 0.0) -> DecisionModel:
+    """``contact_dropout``: each training sample loses a random fraction (uniform in [0, this])
+    of its contacts, as a partial or noisy object cloud would lose them."""
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     model = DecisionModel(config)
@@ -155,9 +169,9 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
     X = torch.from_numpy(ds.features)
     Mk = torch.from_numpy(ds.mask)
-    U = torch.from_numpy(ds.up_base)
+    U = torch.from_numpy(ds.up_grasp)
     Y = torch.from_numpy(ds.labels)
-    W = torch.from_numpy(balanced_weights(ds.labels, ds.hands))
+    W = torch.from_numpy(balanced_weights(ds.labels, ds.hands, class_balance))
     t0 = time.monotonic()
     for epoch in range(epochs):
         perm = torch.randperm(len(ds), generator=gen)
@@ -165,7 +179,11 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
         model.train()
         for s in range(0, len(ds), batch):
             b = perm[s:s + batch]
-            logits = model(augment(X[b], Mk[b], gen, coord_sigma_m), Mk[b], U[b])
+            m = Mk[b]
+            if contact_dropout > 0:
+                rate = torch.rand(len(b), 1, generator=gen) * contact_dropout
+                m = m & (torch.rand(m.shape, generator=gen) >= rate)
+            logits = model(augment(X[b], m, gen, coord_sigma_m), m, U[b])
             loss = F.binary_cross_entropy_with_logits(logits, Y[b], weight=W[b])
             opt.zero_grad()
             loss.backward()
@@ -181,7 +199,7 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
 
 @torch.no_grad()
 def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
-            up_base: np.ndarray, batch: int = 512) -> np.ndarray:
+            up_grasp: np.ndarray, batch: int = 512) -> np.ndarray:
     """beta for every candidate. Candidates are batched by contact count and each batch cut
     to its longest contact set (the padding is masked out anyway): the cost follows the
     contacts rather than the padded width."""
@@ -199,7 +217,7 @@ def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
             width = m.shape[1]
         logits = model(torch.from_numpy(np.ascontiguousarray(features[idx, :width])),
                        torch.from_numpy(np.ascontiguousarray(m[:, :width])),
-                       torch.from_numpy(np.ascontiguousarray(up_base[idx])))
+                       torch.from_numpy(np.ascontiguousarray(up_grasp[idx])))
         beta[idx] = torch.sigmoid(logits).numpy()
     return beta
 
@@ -260,7 +278,7 @@ def cached_dataset(root: Path) -> HoiDataset:
 def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelConfig,
                     epochs: int, lr: float, evals: dict[str, HoiDataset],
                     provenance: dict[str, Any], coord_sigma_m: float = 0.005,
-                    ) -> dict[str, Any]:
+                    contact_dropout: float = 0.0) -> dict[str, Any]:
     """Train on ``hands`` of ``ds``, save the weights and a model card beside them: data per
     hand, configuration, and accuracy per hand on the training fit and on each evaluation
     split (reported only: nothing is chosen on them here)."""
@@ -271,7 +289,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
     train = ds.subset(np.isin(ds.hands, hands))
     t0 = time.monotonic()
     model = train_model(train, epochs=epochs, lr=lr, config=config,
-                        coord_sigma_m=coord_sigma_m)
+                        coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     scored = {"train_fit": train, **evals}
@@ -285,9 +303,10 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
         "optimizer": "AdamW, weight decay 0.05, cosine schedule, batch 128",
         "loss": "BCE, positives and negatives balanced per hand",
         "augmentation": f"Gaussian noise {coord_sigma_m * 1000:g} mm on coordinates, 0.02 on "
-                        "normals",
+                        "normals" + (f"; up to {contact_dropout:.0%} of the contacts dropped"
+                                     if contact_dropout > 0 else ""),
         **provenance,
-        "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_base), d)
+        "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_grasp), d)
                  for name, d in scored.items() if len(d)},
     }
     out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")

@@ -6,7 +6,7 @@ import numpy as np
 
 from services.hands.registry import load_hand
 from services.mapper.core import CGRs, MapperConstraints, MapperOptions, map_grasps
-from services.scorer.hoi import extract_hoi
+from services.scorer.hoi import extract_hoi, grasp_frames
 from tests.boxes import box_surface
 
 
@@ -20,11 +20,17 @@ def test_parallel_grasp_on_a_box_touches_both_faces_and_air_touches_nothing() ->
                    options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False))
     T = np.concatenate([m.T_world_base, m.T_world_base])
     T[1, 2, 3] += 0.2  # the same grasp 20 cm above the box
-    hoi = extract_hoi(hand, T, np.concatenate([m.q_full, m.q_full]), pts, nrm)
+    frames = grasp_frames(hand, [m.grasp_type_names[m.grasp_type_index[0]]] * 2,
+                          np.array([0.04, 0.04]))
+    hoi = extract_hoi(hand, T, np.concatenate([m.q_full, m.q_full]), frames, pts, nrm)
     assert hoi.counts[0] > 10 and hoi.counts[1] == 0
     contacts = hoi.features[0][hoi.mask[0]]
-    # Object normals of the contacts face the two fingers: +x and -x in the world.
-    n_world = contacts[:, 3:6] @ m.T_world_base[0][:3, :3].T
+    # Object normals of the contacts face the two fingers: +x and -x in the world, and the
+    # same in the grasp frame, whose x is the closing direction whatever the hand.
+    n_world = contacts[:, 3:6] @ (m.T_world_base[0] @ frames[0])[:3, :3].T
     assert (n_world[:, 0] > 0.9).any() and (n_world[:, 0] < -0.9).any()
+    assert (contacts[:, 3] > 0.9).any() and (contacts[:, 3] < -0.9).any()
+    # The grasp frame's origin lies between the contact sides: contacts straddle x = 0.
+    assert contacts[:, 0].min() < -0.015 and contacts[:, 0].max() > 0.015
     # Each contact's hand point is within delta_d of its object point.
     assert np.linalg.norm(contacts[:, 0:3] - contacts[:, 6:9], axis=1).max() < 0.01

@@ -92,7 +92,17 @@ def test_training_learns_a_contact_rule_and_beats_chance() -> None:
     rng = np.random.default_rng(0)
     train, test = _synthetic(256, rng), _synthetic(128, rng)
     model = train_model(train, epochs=8, batch=32, lr=3e-3)
-    rows = evaluate(predict(model, test.features, test.mask, test.up_base), test)
+    rows = evaluate(predict(model, test.features, test.mask, test.up_grasp), test)
     assert rows["toy"]["accuracy"] > 0.85 and rows["toy"]["auc"] > 0.9
     fc = force_closure_score(test)
     assert fc.shape == (128,) and np.all(fc <= 1.0)
+
+
+def test_contact_dropout_still_learns_and_leaves_the_training_data_untouched() -> None:
+    rng = np.random.default_rng(1)
+    train, test = _synthetic(256, rng), _synthetic(128, rng)
+    features, mask = train.features.copy(), train.mask.copy()
+    model = train_model(train, epochs=8, batch=32, lr=3e-3, contact_dropout=0.3)
+    assert np.array_equal(train.mask, mask) and np.array_equal(train.features, features)
+    rows = evaluate(predict(model, test.features, test.mask, test.up_grasp), test)
+    assert rows["toy"]["accuracy"] > 0.8

@@ -10,7 +10,7 @@ import pybullet_data
 import pytest
 
 from services.hands.registry import load_hand
-from services.scorer.hoi import extract_hoi
+from services.scorer.hoi import extract_hoi, grasp_frames
 from services.scorer.model import SERVED_WEIGHTS, load_model
 from services.scorer.train import build_dataset, load_records, predict, roc_auc
 from sim_harness.execution import GraspCommand, HandAsset
@@ -58,9 +58,11 @@ def test_known_stable_box_grasp_scores_above_a_known_unstable_one(model) -> None
     pts, nrm = _box_cloud()
     T = np.array([GRASPS[n]["T_world_base"] for n in ("stable", "unstable")])
     q = np.array([GRASPS[n]["q_full"] for n in ("stable", "unstable")])
-    hoi = extract_hoi(hand, T, q, pts, nrm)
+    frames = grasp_frames(hand, [GRASPS[n]["grasp_type"] for n in ("stable", "unstable")],
+                          np.array([GRASPS[n]["width_m"] for n in ("stable", "unstable")]))
+    hoi = extract_hoi(hand, T, q, frames, pts, nrm)
     assert (hoi.counts > 0).all()
-    beta = predict(model, hoi.features, hoi.mask, hoi.up_base)
+    beta = predict(model, hoi.features, hoi.mask, hoi.up_grasp)
     assert beta[0] > 0.5 > beta[1], beta
 
 
@@ -70,9 +72,11 @@ def test_a_hand_far_from_the_object_has_no_contacts_and_scores_low(model) -> Non
     T = np.array([GRASPS["stable"]["T_world_base"]] * 2)
     T[1, :3, 3] += [0.3, 0.0, 0.2]  # the same grasp, 36 cm away
     q = np.array([GRASPS["stable"]["q_full"]] * 2)
-    hoi = extract_hoi(hand, T, q, pts, nrm)
+    frames = grasp_frames(hand, [GRASPS["stable"]["grasp_type"]] * 2,
+                          np.array([GRASPS["stable"]["width_m"]] * 2))
+    hoi = extract_hoi(hand, T, q, frames, pts, nrm)
     assert hoi.counts[0] > 0 and hoi.counts[1] == 0 and not hoi.mask[1].any()
-    beta = predict(model, hoi.features, hoi.mask, hoi.up_base)
+    beta = predict(model, hoi.features, hoi.mask, hoi.up_grasp)
     assert beta[1] < 0.5 < beta[0], beta
 
 
@@ -82,5 +86,5 @@ def test_held_out_parallel_trials_are_ranked_well() -> None:
                if r["hand"] == "parallel"]
     assert len(records) >= 100
     ds = build_dataset(records)
-    beta = predict(load_model(SERVED_WEIGHTS), ds.features, ds.mask, ds.up_base)
+    beta = predict(load_model(SERVED_WEIGHTS), ds.features, ds.mask, ds.up_grasp)
     assert roc_auc(beta, ds.labels) > 0.85

@@ -30,9 +30,10 @@ def _request() -> scorer_pb2.ScoreRequest:
     req = scorer_pb2.ScoreRequest(hand="parallel")
     req.object.points_m.CopyFrom(to_ndarray(pts.astype(np.float32)))
     req.object.normals.CopyFrom(to_ndarray(nrm.astype(np.float32)))
-    for T, q in zip(m.T_world_base, m.q_full, strict=True):
+    for T, q, t in zip(m.T_world_base, m.q_full, m.grasp_type_index, strict=True):
         req.candidates.append(types_pb2.HandGrasp(
-            hand="parallel", base_pose=matrix_to_pose(T), joint_names=hand.joint_names,
+            hand="parallel", grasp_type=m.grasp_type_names[t], width_m=0.04,
+            base_pose=matrix_to_pose(T), joint_names=hand.joint_names,
             joint_positions=q.tolist()))
     return req
 
@@ -55,6 +56,13 @@ def test_scores_candidates_with_the_committed_model(monkeypatch: pytest.MonkeyPa
     bad.candidates[0].joint_names[0] = "elbow"
     with pytest.raises(InvalidArgumentError, match="elbow"):
         servicer._score(bad)
+    # The grasp type names the frame the contacts are expressed in: required, and checked.
+    for grasp_type, message in (("Tripod", "not a grasp type of parallel"), ("", "required")):
+        bad = _request()
+        bad.candidates[1].grasp_type = grasp_type
+        with pytest.raises(InvalidArgumentError, match=message) as err:
+            servicer._score(bad)
+        assert err.value.violations[0].field == "candidates[1].grasp_type"
 
 
 def test_without_weights_score_is_unimplemented(monkeypatch: pytest.MonkeyPatch) -> None:
