@@ -139,6 +139,14 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     env = {"cgr_type_prior": {"ADAVLG_SCORER_WEIGHTS": "none"},
            "scorer_type_prior": {"ADAVLG_GATEWAY_SCORER_RANKING": "scorer_type_prior"},
            "scorer": {"ADAVLG_GATEWAY_SCORER_RANKING": "scorer"}}[args.ranking]
+    weights = ""
+    if args.ranking != "cgr_type_prior":  # which model ranked: resumed trials must match it
+        import hashlib
+
+        from services.scorer.model import SERVED_WEIGHTS
+        path = Path(os.environ.get("ADAVLG_SCORER_WEIGHTS") or SERVED_WEIGHTS)
+        weights = (f"{path.name}@{hashlib.sha256(path.read_bytes()).hexdigest()[:12]}"
+                   if path.is_file() else str(path))
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -146,12 +154,15 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
             for level in levels:
                 summary, _ = run_clutter_bench(client, hand, args.split, level, args.scenes,
                                                args.seed, mode=args.mode, image_dir=image_dir,
-                                               records_path=records_path, ranking=args.ranking)
+                                               records_path=records_path, ranking=args.ranking,
+                                               scorer_weights=weights)
                 if summary["ranking"] not in ("", args.ranking):
                     raise SystemExit(f"asked for ranking {args.ranking}, the stack ranked by "
                                      f"{summary['ranking']}: restart it (or stop it and let "
                                      "the bench start its own)")
                 summary["ranking"] = args.ranking
+                if weights:
+                    summary["scorer_weights"] = weights
                 rows.append(summary)
     key = ("hand", "level", "split", "mode", "ranking")
     previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
@@ -165,9 +176,12 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     for ranking in sorted({r["ranking"] for r in result["rows"]}, key=lambda x: x != "scorer"):
         for split in sorted({r["split"] for r in result["rows"] if r["ranking"] == ranking}):
             sub = [r for r in result["rows"] if (r["ranking"], r["split"]) == (ranking, split)]
+            models = sorted({r.get("scorer_weights", "") for r in sub} - {""})
+            by = f" (model {', '.join(models)})" if models else (
+                "" if ranking == "cgr_type_prior" else " (an earlier model)")
             tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "
-                                              f"success (trials), ranking {ranking}, mode "
-                                              f"{sub[0]['mode']}"))
+                                              f"success (trials), ranking {ranking}{by}, "
+                                              f"mode {sub[0]['mode']}"))
     md = "\n".join(tables)
     out.with_suffix(".md").write_text(md)
     print(md)

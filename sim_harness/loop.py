@@ -55,6 +55,7 @@ class TrialRecord:
     request_id: str = ""
     image: str = ""
     ranking: str = ""  # what ordered the candidates (the gateway's answer)
+    scorer_weights: str = ""  # the decision model behind a scorer ranking (name@sha256 prefix)
 
     @property
     def failure_category(self) -> str:
@@ -182,11 +183,12 @@ def summarise(records: list[TrialRecord]) -> dict[str, Any]:
 def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, scenes: int,
                       seed: int, mode: str = "cluttered", image_dir: Path | None = None,
                       records_path: Path | None = None, ranking: str | None = None,
-                      ) -> tuple[dict[str, Any], list[TrialRecord]]:
+                      scorer_weights: str = "") -> tuple[dict[str, Any], list[TrialRecord]]:
     """``scenes`` scenes with seeds seed, seed+1, ...; one top-1 trial each; progress on stderr.
 
     Records are appended to ``records_path`` as JSON lines and reused when the run resumes
-    (only those made with the same ``ranking``, when given).
+    (only those made with the same ``ranking``, when given, and the same ``scorer_weights``:
+    a retrained model's trials are new trials).
     """
     asset = HandAsset.from_api(client.get_hand(hand))
     done: dict[int, TrialRecord] = {}
@@ -196,7 +198,8 @@ def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, sc
             # Records from before the field existed were all ranked by the type prior.
             r.setdefault("ranking", "cgr_type_prior")
             if (r["hand"], r["split"], r["level"], r["mode"]) == (hand, split, level, mode) \
-                    and ranking in (None, r["ranking"]):
+                    and ranking in (None, r["ranking"]) \
+                    and r.get("scorer_weights", "") == scorer_weights:
                 done[r["scene_seed"]] = TrialRecord(**r)
     records: list[TrialRecord] = []
     t0 = time.monotonic()
@@ -210,6 +213,7 @@ def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, sc
             except AdavlgError as exc:
                 rec = TrialRecord(hand, split, level, s, mode, "no_candidate",
                                   request_id=exc.request_id)
+            rec.scorer_weights = scorer_weights
             if records_path is not None:
                 records_path.parent.mkdir(parents=True, exist_ok=True)
                 with records_path.open("a") as f:
