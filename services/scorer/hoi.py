@@ -134,7 +134,11 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     # are ordered by a fixed random rank of the object point, so the max_contacts kept are a
     # uniform subset whatever order the cloud comes in (a depth image's is row by row).
     rank = np.random.default_rng(0).permutation(len(obj_p))
-    order = np.lexsort((d_hit, rank[o_hit], k_idx))
+    # = np.lexsort((d_hit, rank[o_hit], k_idx)) as two stable sorts on one int64 key: 2.5x
+    # faster than a three-key lexsort.
+    by_d = np.argsort(d_hit, kind="stable")
+    key = (k_idx.astype(np.int64) * len(obj_p) + rank[o_hit])[by_d]
+    order = by_d[np.argsort(key, kind="stable")]
     k_s, o_s, p_s = k_idx[order], o_hit[order], p_idx[order]
     first = np.ones(len(k_s), bool)
     first[1:] = (k_s[1:] != k_s[:-1]) | (o_s[1:] != o_s[:-1])
