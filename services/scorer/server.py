@@ -15,6 +15,7 @@ from adavlg.v1 import scorer_pb2_grpc as pb_grpc
 from services.runtime.config import env_int, env_str
 from services.runtime.errors import NotFoundError, UnimplementedError
 from services.runtime.interceptors import current_request_id
+from services.runtime.logs import get_logger
 from services.runtime.server import ServiceDefinition
 
 
@@ -31,6 +32,7 @@ def outward_normals(points_m: np.ndarray) -> np.ndarray:
 
 
 _FLOATS = ("float32", "float64")
+_log = get_logger("adavlg.scorer")
 
 
 class ScorerServicer(pb_grpc.ScorerServiceServicer):
@@ -60,6 +62,27 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         card = self.weights.with_suffix(".json")
         meta = json.loads(card.read_text()) if card.is_file() else {}
         self.model_version = f"{self.weights.name}@{meta.get('commit', 'unknown')[:12]}"
+        await asyncio.to_thread(self._warm_up)
+
+    def _warm_up(self) -> None:
+        """Score one grasp per hand on a tiny cloud, so the first real request of each hand
+        does not pay for imports, the hand's tables and surface patches, or torch's first
+        call (the demo's first requests took 0.4-1.3 s in the scorer without this)."""
+        from services.hands.registry import list_hands, load_hand
+        from services.scorer.hoi import extract_hoi, grasp_frames
+        from services.scorer.train import predict
+
+        cloud = np.random.default_rng(0).normal(scale=0.03, size=(256, 3))
+        normals = cloud / np.linalg.norm(cloud, axis=1, keepdims=True)
+        for name in list_hands():
+            try:
+                hand = load_hand(name)
+                frames = grasp_frames(hand, hand.grasp_type_names[:1], np.array([0.05]))
+                hoi = extract_hoi(hand, np.eye(4)[None], np.zeros((1, len(hand.joint_names))),
+                                  frames, cloud, normals)
+                predict(self.model, hoi.features, hoi.mask, hoi.up_grasp)
+            except Exception as exc:  # a broken user hand must not keep the service down
+                _log.warning("scorer warm-up failed", hand=name, error=str(exc))
 
     def _score(self, request: pb.ScoreRequest) -> pb.ScoreResponse:
         from services.hands.registry import list_hands, load_hand
