@@ -57,7 +57,8 @@ class GraspPlanner:
         self.type_priors = load_type_priors()
         # "scorer_type_prior" (default): beta > 0.5 first, each group by beta x type prior
         # (for hands with a measured prior); "scorer": by beta alone. Chosen on validation
-        # clutter scenes: 75.0 % vs 71.3 % (beta alone) vs 70.8 % (no scorer), 240 trials each.
+        # clutter scenes, 240 trials each: 76.7 % vs 72.5 % (beta alone) vs 70.8 % (no scorer)
+        # with the grasp-frame model (75.0 / 71.3 % with the one before).
         self.scorer_ranking = env_str("ADAVLG_GATEWAY_SCORER_RANKING", "scorer_type_prior")
         self.candidate_pool = env_int("ADAVLG_GATEWAY_CANDIDATE_POOL", 512)
         self.default_candidates = env_int("ADAVLG_GATEWAY_MAX_GRASPS", 64)
