@@ -49,7 +49,7 @@ def best_threshold(score: np.ndarray, labels: np.ndarray) -> float:
     if len(s) == 0:
         return 0.5
     cuts = np.concatenate([[s[0] - 1e-6], (s[:-1] + s[1:]) / 2, [s[-1] + 1e-6]])
-    acc = [np.mean((score > c) == (labels > 0.5)) for c in cuts]
+    acc = ((score[None, :] > cuts[:, None]) == (labels > 0.5)[None, :]).mean(axis=1)
     return float(cuts[int(np.argmax(acc))])
 
 

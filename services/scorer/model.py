@@ -32,7 +32,7 @@ class ModelConfig:
     dim: int = 32
     layers: int = 1
     k: int = 8
-    gravity: bool = True  # condition on world up in the hand frame (not in the paper)
+    gravity: bool = True  # condition on world up in the grasp frame (not in the paper)
     coord_scale_per_m: float = 20.0  # contact coordinates enter the network in units of 5 cm
     head_context: bool = True  # the head also sees phi(|X|) and up_grasp (not in the paper)
 

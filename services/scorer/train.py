@@ -138,27 +138,22 @@ def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator,
     return (features + noise) * mask[..., None]
 
 
-def balanced_weights(labels: np.ndarray, hands: np.ndarray, classes: bool = True,
-                     ) -> np.ndarray:
+def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
     """Per-sample loss weights: every hand weighs the same (the hands have different amounts
-    of data) and, with ``classes``, within each hand positives and negatives weigh the same
-    (the data has 15-80 % positives depending on the hand). Without it beta is calibrated to
-    each hand's own success rate, which is what accuracy at beta > 0.5 rewards."""
+    of data) and within each hand positives and negatives weigh the same (the data has
+    15-80 % positives depending on the hand)."""
     w = np.zeros(len(labels), np.float32)
-    names = np.unique(hands)
-    for h in names:
-        groups = ((hands == h) & (labels > 0.5), (hands == h) & (labels <= 0.5)) if classes \
-            else ((hands == h),)
-        for sel in groups:
+    for h in np.unique(hands):
+        for sel in ((hands == h) & (labels > 0.5), (hands == h) & (labels <= 0.5)):
             if sel.any():
-                w[sel] = 1.0 / sel.sum() / len(groups)
+                w[sel] = 1.0 / sel.sum()
     return w * len(labels) / max(w.sum(), 1e-12)
 
 
 def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 1e-3,
                 weight_decay: float = 0.05, seed: int = 0,
                 config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
-                class_balance: bool = True, contact_dropout: float = 0.0) -> DecisionModel:
+                contact_dropout: float = 0.0) -> DecisionModel:
     """``contact_dropout``: each training sample loses a random fraction (uniform in [0, this])
     of its contacts, as a partial or noisy object cloud would lose them."""
     torch.manual_seed(seed)
@@ -171,7 +166,7 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
     Mk = torch.from_numpy(ds.mask)
     U = torch.from_numpy(ds.up_grasp)
     Y = torch.from_numpy(ds.labels)
-    W = torch.from_numpy(balanced_weights(ds.labels, ds.hands, class_balance))
+    W = torch.from_numpy(balanced_weights(ds.labels, ds.hands))
     t0 = time.monotonic()
     for epoch in range(epochs):
         perm = torch.randperm(len(ds), generator=gen)
