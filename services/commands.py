@@ -225,20 +225,20 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         if unknown:
             raise SystemExit(f"--suite: unknown model kind {sorted(unknown)[0]!r} "
                              "(joint, single, loho)")
-        jobs = [(all_hands, out)] if "joint" in kinds else []
+        jobs = [("joint", all_hands, out)] if "joint" in kinds else []
         if "single" in kinds:
-            jobs += [([h], out.parent / f"single_{h}.pt") for h in all_hands]
+            jobs += [("single", [h], out.parent / f"single_{h}.pt") for h in all_hands]
         if "loho" in kinds:
-            jobs += [([o for o in all_hands if o != h], out.parent / f"loho_{h}.pt")
+            jobs += [("loho", [o for o in all_hands if o != h], out.parent / f"loho_{h}.pt")
                      for h in all_hands]
     else:
-        jobs = [(args.hands.split(",") if args.hands else all_hands, out)]
-    for hands, path in jobs:
+        jobs = [("joint", args.hands.split(",") if args.hands else all_hands, out)]
+    for kind, hands, path in jobs:
         print(f"training {path} on {','.join(hands)}", file=sys.stderr)
         card = train_with_card(ds, hands, path, config, args.epochs, args.lr, evals,
                                {"data": args.data, "command": " ".join(["adavlg", *sys.argv[1:]]),
                                 **run_provenance()}, args.coord_noise_m,
-                               args.contact_dropout)
+                               args.contact_dropout, args.mirror_loho and kind == "loho")
         print(json.dumps({"weights": card["weights"], "hands": hands,
                           "eval": card["eval"]}, indent=2))
     return 0
@@ -282,6 +282,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="training noise on contact coordinates (the paper: 5 mm)")
     t.add_argument("--contact-dropout", type=float, default=0.0,
                    help="drop up to this fraction of each training sample's contacts")
+    t.add_argument("--mirror-loho", action="store_true",
+                   help="leave-one-hand-out models: reflect training samples at random in "
+                        "the grasp frame, to face a hand they never saw (the joint and "
+                        "single models, whose hands are known, do better without)")
     t.add_argument("--suite", nargs="?", const="joint,single,loho", default=None,
                    help="also single_<hand>.pt and loho_<hand>.pt beside --out; a "
                         "comma list (joint,single,loho) trains only those kinds, e.g. to "

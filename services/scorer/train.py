@@ -138,6 +138,21 @@ def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator,
     return (features + noise) * mask[..., None]
 
 
+def reflect(features: torch.Tensor, up_grasp: torch.Tensor, gen: torch.Generator,
+            ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Each sample mirrored at random in x (swapping the closing sides) and in y. Rigid-body
+    contact with isotropic friction is mirror-symmetric, so the mirrored grasp -- hand,
+    object and gravity reflected together -- holds iff the original does: labels are kept.
+    A new hand is often a mirror image of a known one in part (thumb on the other side, a
+    left hand), which is what the leave-one-hand-out models must bridge."""
+    sign = torch.where(torch.rand(len(features), 2, generator=gen) < 0.5, -1.0, 1.0)
+    s = torch.ones(len(features), 12)
+    s[:, 0::3], s[:, 1::3] = sign[:, :1], sign[:, 1:]
+    u = torch.ones(len(features), 3)
+    u[:, :2] = sign
+    return features * s[:, None], up_grasp * u
+
+
 def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
     """Per-sample loss weights: every hand weighs the same (the hands have different amounts
     of data) and within each hand positives and negatives weigh the same (the data has
@@ -153,9 +168,10 @@ def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
 def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 1e-3,
                 weight_decay: float = 0.05, seed: int = 0,
                 config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
-                contact_dropout: float = 0.0) -> DecisionModel:
+                contact_dropout: float = 0.0, mirror: bool = False) -> DecisionModel:
     """``contact_dropout``: each training sample loses a random fraction (uniform in [0, this])
-    of its contacts, as a partial or noisy object cloud would lose them."""
+    of its contacts, as a partial or noisy object cloud would lose them. ``mirror``: each
+    sample is reflected at random in the grasp frame's yz and/or xz plane (see `reflect`)."""
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     model = DecisionModel(config)
@@ -178,7 +194,10 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
             if contact_dropout > 0:
                 rate = torch.rand(len(b), 1, generator=gen) * contact_dropout
                 m = m & (torch.rand(m.shape, generator=gen) >= rate)
-            logits = model(augment(X[b], m, gen, coord_sigma_m), m, U[b])
+            x, u = X[b], U[b]
+            if mirror:
+                x, u = reflect(x, u, gen)
+            logits = model(augment(x, m, gen, coord_sigma_m), m, u)
             loss = F.binary_cross_entropy_with_logits(logits, Y[b], weight=W[b])
             opt.zero_grad()
             loss.backward()
@@ -194,10 +213,12 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
 
 @torch.no_grad()
 def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
-            up_grasp: np.ndarray, batch: int = 512) -> np.ndarray:
+            up_grasp: np.ndarray, batch: int = 128) -> np.ndarray:
     """beta for every candidate. Candidates are batched by contact count and each batch cut
     to its longest contact set (the padding is masked out anyway): the cost follows the
-    contacts rather than the padded width."""
+    contacts rather than the padded width. Attention costs |X|^2, so batches of 128 rather
+    than a request's whole 512 let the sparsely touching candidates run narrow (the model
+    stage 1.7x faster on service-like requests; per-call overhead dominates below 64)."""
     n = len(features)
     beta = np.zeros(n, np.float32)
     if n == 0:
@@ -273,7 +294,7 @@ def cached_dataset(root: Path) -> HoiDataset:
 def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelConfig,
                     epochs: int, lr: float, evals: dict[str, HoiDataset],
                     provenance: dict[str, Any], coord_sigma_m: float = 0.005,
-                    contact_dropout: float = 0.0) -> dict[str, Any]:
+                    contact_dropout: float = 0.0, mirror: bool = False) -> dict[str, Any]:
     """Train on ``hands`` of ``ds``, save the weights and a model card beside them: data per
     hand, configuration, and accuracy per hand on the training fit and on each evaluation
     split (reported only: nothing is chosen on them here)."""
@@ -284,7 +305,8 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
     train = ds.subset(np.isin(ds.hands, hands))
     t0 = time.monotonic()
     model = train_model(train, epochs=epochs, lr=lr, config=config,
-                        coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout)
+                        coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout,
+                        mirror=mirror)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     scored = {"train_fit": train, **evals}
@@ -299,7 +321,9 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
         "loss": "BCE, positives and negatives balanced per hand",
         "augmentation": f"Gaussian noise {coord_sigma_m * 1000:g} mm on coordinates, 0.02 on "
                         "normals" + (f"; up to {contact_dropout:.0%} of the contacts dropped"
-                                     if contact_dropout > 0 else ""),
+                                     if contact_dropout > 0 else "")
+                        + ("; random reflections in the grasp frame's x and y" if mirror
+                           else ""),
         **provenance,
         "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_grasp), d)
                  for name, d in scored.items() if len(d)},

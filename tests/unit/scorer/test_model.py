@@ -13,7 +13,14 @@ from services.scorer.model import (
     load_model,
     save_model,
 )
-from services.scorer.train import HoiDataset, evaluate, force_closure_score, predict, train_model
+from services.scorer.train import (
+    HoiDataset,
+    evaluate,
+    force_closure_score,
+    predict,
+    reflect,
+    train_model,
+)
 
 UP = torch.tensor([[0.0, 0.0, 1.0]])
 
@@ -104,5 +111,23 @@ def test_contact_dropout_still_learns_and_leaves_the_training_data_untouched() -
     features, mask = train.features.copy(), train.mask.copy()
     model = train_model(train, epochs=8, batch=32, lr=3e-3, contact_dropout=0.3)
     assert np.array_equal(train.mask, mask) and np.array_equal(train.features, features)
+    rows = evaluate(predict(model, test.features, test.mask, test.up_grasp), test)
+    assert rows["toy"]["accuracy"] > 0.8
+
+
+def test_reflection_mirrors_hand_object_and_gravity_together() -> None:
+    rng = np.random.default_rng(2)
+    x = torch.from_numpy(rng.normal(size=(64, 5, 12)).astype(np.float32))
+    up = torch.from_numpy(rng.normal(size=(64, 3)).astype(np.float32))
+    xr, ur = reflect(x, up, torch.Generator().manual_seed(0))
+    sign = (ur / up)[:, :2]  # per sample: +-1 in x and y
+    assert torch.all(sign.abs() == 1) and torch.equal(ur[:, 2], up[:, 2])
+    assert (sign == -1).any(dim=0).all() and (sign == 1).any(dim=0).all()  # both occur
+    for axis in range(3):  # p_o, n_o, p_h, n_h: the same reflection, z never
+        want = x[..., axis::3] * (sign[:, axis, None, None] if axis < 2 else 1.0)
+        assert torch.allclose(xr[..., axis::3], want)
+    # a symmetric rule (contacts on both sides of x) is learned as well with reflections
+    train, test = _synthetic(256, rng), _synthetic(128, rng)
+    model = train_model(train, epochs=8, batch=32, lr=3e-3, mirror=True)
     rows = evaluate(predict(model, test.features, test.mask, test.up_grasp), test)
     assert rows["toy"]["accuracy"] > 0.8
