@@ -216,7 +216,16 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
     ds = cached_dataset(data)
     evals = {split: cached_dataset(data.parent / split) for split in ("validation", "heldout")
              if (data.parent / split).is_dir()}
-    all_hands = sorted(set(ds.hands.tolist()))
+    all_hands = args.hands.split(",") if args.hands else sorted(set(ds.hands.tolist()))
+    extra = [h for h in (args.extra_hands or "").split(",") if h]
+    present = sorted(set(ds.hands.tolist()))
+    for flag, hands in (("--hands", all_hands), ("--extra-hands", extra)):
+        missing = [h for h in hands if h not in present]
+        if missing:
+            raise SystemExit(f"{flag}: no training records of hand '{missing[0]}' in {data} "
+                             f"(hands there: {', '.join(present)})")
+    all_hands += [h for h in extra if h not in all_hands]
+    own = [h for h in all_hands if h not in extra]  # hands that get models of their own
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers)
     out = Path(args.out)
     if args.suite:
@@ -227,12 +236,12 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
                              "(joint, single, loho)")
         jobs = [("joint", all_hands, out)] if "joint" in kinds else []
         if "single" in kinds:
-            jobs += [("single", [h], out.parent / f"single_{h}.pt") for h in all_hands]
+            jobs += [("single", [h], out.parent / f"single_{h}.pt") for h in own]
         if "loho" in kinds:
             jobs += [("loho", [o for o in all_hands if o != h], out.parent / f"loho_{h}.pt")
-                     for h in all_hands]
+                     for h in own]
     else:
-        jobs = [("joint", args.hands.split(",") if args.hands else all_hands, out)]
+        jobs = [("joint", all_hands, out)]
     for kind, hands, path in jobs:
         print(f"training {path} on {','.join(hands)}", file=sys.stderr)
         card = train_with_card(ds, hands, path, config, args.epochs, args.lr, evals,
@@ -275,7 +284,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.set_defaults(func=cmd_scorer)
     t = ss.add_parser("train", help="train the decision model on training-split trials")
     t.add_argument("--data", default="data/scorer/train")
-    t.add_argument("--hands", default=None, help="train on these hands only")
+    t.add_argument("--hands", default=None,
+                   help="train on these hands only (default: every hand in --data)")
     t.add_argument("--epochs", type=int, default=40)
     t.add_argument("--lr", type=float, default=3e-3)
     t.add_argument("--coord-noise-m", type=float, default=0.005,
@@ -286,6 +296,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="leave-one-hand-out models: reflect training samples at random in "
                         "the grasp frame, to face a hand they never saw (the joint and "
                         "single models, whose hands are known, do better without)")
+    t.add_argument("--extra-hands", default=None,
+                   help="comma list of hands whose trials train every model of the run but "
+                        "which get no single or leave-one-hand-out model of their own (e.g. "
+                        "a user-added hand that widens the hand-shape diversity)")
     t.add_argument("--suite", nargs="?", const="joint,single,loho", default=None,
                    help="also single_<hand>.pt and loho_<hand>.pt beside --out; a "
                         "comma list (joint,single,loho) trains only those kinds, e.g. to "

@@ -90,8 +90,12 @@ def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
     feats, masks, ups = [], [], []
     order: list[int] = []
     for (hand_name, kind, seed, pos, quat), idx in record_groups(records).items():
+        try:
+            hand = load_hand(hand_name)
+        except KeyError as exc:  # e.g. a user hand's records on a machine without that hand
+            raise KeyError(f"trials of hand '{hand_name}': {exc.args[0]}; add the hand "
+                           "first (`adavlg hands add`)") from exc
         pts, nrm = object_cloud(kind, seed, pos, quat)
-        hand = load_hand(hand_name)
         frames = grasp_frames(hand, [records[i]["grasp_type"] for i in idx],
                               np.array([records[i]["width_m"] for i in idx]))
         hoi = extract_hoi(hand, np.array([records[i]["T_world_base"] for i in idx]),
