@@ -203,6 +203,27 @@ def cmd_scorer(args: argparse.Namespace) -> int:
     return 0
 
 
+def training_jobs(suite: str, hands: list[str], extra: list[str], out: Path,
+                  ) -> list[tuple[str, list[str], Path]]:
+    """(kind, training hands, weights path) of each model a `scorer train` run makes: the
+    joint model at ``out`` on every hand, and beside it ``single_<h>.pt`` / ``loho_<h>.pt``
+    for each hand of ``hands`` -- never for an ``extra`` hand, which only adds training data
+    (a leave-one-hand-out model still trains on it)."""
+    kinds = [k for k in suite.split(",") if k]
+    unknown = sorted(set(kinds) - {"joint", "single", "loho"})
+    if unknown:
+        raise ValueError(f"unknown model kind {unknown[0]!r} (joint, single, loho)")
+    own = [h for h in hands if h not in extra]
+    every = own + [h for h in extra if h not in own]
+    jobs: list[tuple[str, list[str], Path]] = [("joint", every, out)] if "joint" in kinds else []
+    if "single" in kinds:
+        jobs += [("single", [h], out.parent / f"single_{h}.pt") for h in own]
+    if "loho" in kinds:
+        jobs += [("loho", [o for o in every if o != h], out.parent / f"loho_{h}.pt")
+                 for h in own]
+    return jobs
+
+
 def cmd_scorer_train(args: argparse.Namespace) -> int:
     """HOI from training records -> decision model weights + model card (or the whole suite:
     joint, single-hand and leave-one-hand-out models, for `bench scorer`)."""
@@ -212,43 +233,31 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
     from services.scorer.train import cached_dataset, train_with_card
 
     torch.set_num_threads(args.threads)
+    try:  # a bad --suite fails before minutes of HOI extraction
+        training_jobs(args.suite or "joint", [], [], Path(args.out))
+    except ValueError as exc:
+        raise SystemExit(f"--suite: {exc}") from exc
     data = Path(args.data)
     ds = cached_dataset(data)
     evals = {split: cached_dataset(data.parent / split) for split in ("validation", "heldout")
              if (data.parent / split).is_dir()}
-    all_hands = args.hands.split(",") if args.hands else sorted(set(ds.hands.tolist()))
-    extra = [h for h in (args.extra_hands or "").split(",") if h]
     present = sorted(set(ds.hands.tolist()))
-    for flag, hands in (("--hands", all_hands), ("--extra-hands", extra)):
-        missing = [h for h in hands if h not in present]
+    hands = args.hands.split(",") if args.hands else present
+    extra = [h for h in (args.extra_hands or "").split(",") if h]
+    for flag, named in (("--hands", hands), ("--extra-hands", extra)):
+        missing = [h for h in named if h not in present]
         if missing:
             raise SystemExit(f"{flag}: no training records of hand '{missing[0]}' in {data} "
                              f"(hands there: {', '.join(present)})")
-    all_hands += [h for h in extra if h not in all_hands]
-    own = [h for h in all_hands if h not in extra]  # hands that get models of their own
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers)
-    out = Path(args.out)
-    if args.suite:
-        kinds = set(args.suite.split(","))
-        unknown = kinds - {"joint", "single", "loho"}
-        if unknown:
-            raise SystemExit(f"--suite: unknown model kind {sorted(unknown)[0]!r} "
-                             "(joint, single, loho)")
-        jobs = [("joint", all_hands, out)] if "joint" in kinds else []
-        if "single" in kinds:
-            jobs += [("single", [h], out.parent / f"single_{h}.pt") for h in own]
-        if "loho" in kinds:
-            jobs += [("loho", [o for o in all_hands if o != h], out.parent / f"loho_{h}.pt")
-                     for h in own]
-    else:
-        jobs = [("joint", all_hands, out)]
-    for kind, hands, path in jobs:
-        print(f"training {path} on {','.join(hands)}", file=sys.stderr)
-        card = train_with_card(ds, hands, path, config, args.epochs, args.lr, evals,
+    for kind, train_hands, path in training_jobs(args.suite or "joint", hands, extra,
+                                                 Path(args.out)):
+        print(f"training {path} on {','.join(train_hands)}", file=sys.stderr)
+        card = train_with_card(ds, train_hands, path, config, args.epochs, args.lr, evals,
                                {"data": args.data, "command": " ".join(["adavlg", *sys.argv[1:]]),
                                 **run_provenance()}, args.coord_noise_m,
                                args.contact_dropout, args.mirror_loho and kind == "loho")
-        print(json.dumps({"weights": card["weights"], "hands": hands,
+        print(json.dumps({"weights": card["weights"], "hands": train_hands,
                           "eval": card["eval"]}, indent=2))
     return 0
 
