@@ -273,6 +273,35 @@ def cmd_scorer_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_scorer_replay(args: argparse.Namespace) -> int:
+    """Label repeatability: the ceiling on any scorer's accuracy against these labels."""
+    from services.scorer.datagen import label_agreement
+
+    jitters = [(0.0, 0.0), (args.jitter_mm / 1000, args.jitter_deg)]
+    rows = label_agreement(Path(args.data), jitters, args.workers)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    command = " ".join(["adavlg", *sys.argv[1:]])
+    out.write_text(json.dumps({"bench": "scorer_labels", **run_provenance(),
+                               "command": command, "rows": rows}, indent=2) + "\n")
+    lines = ["# Label repeatability", "",
+             "Every recorded trial run again with the same protocol in a fresh world: exactly "
+             "(jitter 0), and with the hand base moved and turned by a small amount in a "
+             "random direction. Agreement a = fraction of replays giving the recorded label. "
+             "If a grasp the scorer cannot tell apart from its replay holds with probability "
+             "p, two runs agree with probability p^2 + (1-p)^2 and the best possible guess is "
+             "right with probability max(p, 1-p); by Jensen, no scorer's accuracy against "
+             "such labels exceeds (1 + sqrt(2a - 1)) / 2 (the ceiling column).", "",
+             f"`{command}`", "", "| hand | split | jitter | trials | agreement | ceiling |",
+             "|---|---|---|---|---|---|"]
+    lines += [f"| {r['hand']} | {r['split']} | {r['jitter_m'] * 1000:g} mm / "
+              f"{r['jitter_deg']:g}° | {r['trials']} | {r['agreement']:.1%} | "
+              f"{r['accuracy_ceiling']:.1%} |" for r in rows]
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    print(out.with_suffix(".md").read_text())
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from sim_harness.cli import register as register_sim
 
@@ -323,6 +352,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--weights", default=DEFAULT_WEIGHTS)
     e.add_argument("--data", default="data/scorer/validation")
     e.set_defaults(func=cmd_scorer_eval)
+    r = ss.add_parser("replay", help="how often the recorded labels repeat: every trial of a "
+                                     "split run again, exactly and with a small pose jitter")
+    r.add_argument("--data", default="data/scorer/heldout")
+    r.add_argument("--jitter-mm", type=float, default=0.5)
+    r.add_argument("--jitter-deg", type=float, default=1.0)
+    r.add_argument("--workers", type=int, default=2, help="local processes")
+    r.add_argument("--out", default="docs/results/scorer_labels.json")
+    r.set_defaults(func=cmd_scorer_replay)
     p = sub.add_parser("demo", help="start the stack, check it, run the main job, stop it")
     p.add_argument("--out", default="docs/demo", help="directory for pictures and results")
     p.add_argument("--timeout", type=float, default=90.0, help="start-up budget, seconds")

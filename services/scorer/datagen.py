@@ -121,6 +121,96 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
     return records
 
 
+def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
+                  jitter_deg: float = 0.0, seed: int = 0) -> list[int]:
+    """Labels of the trials of one recorded object run again with the same protocol, in a
+    fresh world, the hand base moved by ``jitter_m`` (m) and turned by ``jitter_deg`` in a
+    random direction (0: an exact replay). How often they agree with the recorded labels
+    bounds the accuracy any scorer can reach on these labels."""
+    from scipy.spatial.transform import Rotation
+
+    from services.hands.registry import load_hand
+    from services.mapper.core import MapperOptions
+    from sim_harness.execution import GraspCommand, HandAsset
+    from sim_harness.objects import ObjectSpec
+    from sim_harness.splits import procedural_split, random_urdf_split
+    from sim_harness.trials import perturbation_trial
+    from sim_harness.world import World
+
+    r0 = records[0]
+    kind, obj_seed = r0["object_kind"], r0["object_seed"]
+    split = random_urdf_split(obj_seed) if kind == "random_urdf" else procedural_split(obj_seed)
+    hand = load_hand(r0["hand"])
+    asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
+    rng = np.random.default_rng([seed, obj_seed, zlib.crc32(kind.encode())])
+    labels = []
+    with World(seed=seed) as world:
+        body = world.add_object(ObjectSpec(kind, obj_seed, split), r0["object_position_m"],
+                                r0["object_orientation_xyzw"])
+        for r in records:
+            world.set_pose(body, r["object_position_m"], r["object_orientation_xyzw"])
+            dT = np.eye(4)
+            direction = rng.normal(size=(2, 3))
+            direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+            dT[:3, :3] = Rotation.from_rotvec(direction[0] * np.radians(jitter_deg)).as_matrix()
+            dT[:3, 3] = direction[1] * jitter_m
+            T = np.array(r["T_world_base"])
+            T_jit = T.copy()  # turned about the base origin, then shifted, in the world frame
+            T_jit[:3, :3] = dT[:3, :3] @ T[:3, :3]
+            T_jit[:3, 3] += dT[:3, 3]
+            # records keep no pregrasp: the mapper's, back along the hand's approach axis
+            T_pre = T_jit.copy()
+            T_pre[:3, 3] -= MapperOptions().pregrasp_offset_m * (
+                T_jit[:3, :3] @ np.asarray(hand.spec.approach_axis, np.float64))
+            command = GraspCommand(r["grasp_type"], hand.joint_names, np.array(r["q_full"]),
+                                   np.array(r["q_preshape"]), T_jit, T_pre)
+            out = perturbation_trial(world.client_id, asset, command, body,
+                                     [world.table_id, world.plane_id])
+            labels.append(int(out.label))
+    return labels
+
+
+def accuracy_ceiling(agreement: float) -> float:
+    """Upper bound on any predictor's accuracy against labels that agree with an
+    indistinguishable replay a fraction ``agreement`` of the time: with p the chance a grasp
+    holds, agreement = E[p^2 + (1-p)^2] and the best accuracy E[max(p, 1-p)]
+    = E[(1 + |2p-1|) / 2] <= (1 + sqrt(E[(2p-1)^2])) / 2 = (1 + sqrt(2a - 1)) / 2."""
+    return float((1 + np.sqrt(max(2 * agreement - 1, 0.0))) / 2)
+
+
+def label_agreement(root: Path, jitters: list[tuple[float, float]], workers: int = 2,
+                    ) -> list[dict[str, Any]]:
+    """Every recorded trial under ``root`` replayed once per (jitter_m, jitter_deg): per hand,
+    the fraction of replays that give the recorded label (`replay_object`)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from services.scorer.train import load_records, record_groups
+
+    records = load_records(root)
+    groups = list(record_groups(records).values())
+    rows = []
+    with ProcessPoolExecutor(workers) as pool:
+        for jitter_m, jitter_deg in jitters:
+            jobs = [[records[i] for i in idx] for idx in groups]
+            agree: dict[str, list[int]] = {}
+            t0 = time.monotonic()
+            for n, (job, labels) in enumerate(zip(jobs, pool.map(
+                    replay_object, jobs, [jitter_m] * len(jobs), [jitter_deg] * len(jobs)),
+                    strict=True)):
+                agree.setdefault(job[0]["hand"], []).extend(
+                    int(a == r["label"]) for a, r in zip(labels, job, strict=True))
+                print(f"\r  jitter {jitter_m * 1000:g} mm / {jitter_deg:g} deg  objects "
+                      f"{n + 1}/{len(jobs)}  {time.monotonic() - t0:5.0f} s", end="",
+                      file=sys.stderr, flush=True)
+            print(file=sys.stderr)
+            rows += [{"hand": h, "split": root.name, "jitter_m": jitter_m,
+                      "jitter_deg": jitter_deg, "trials": len(a),
+                      "agreement": float(np.mean(a)),
+                      "accuracy_ceiling": accuracy_ceiling(float(np.mean(a)))}
+                     for h, a in sorted(agree.items())]
+    return rows
+
+
 def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, workers: int,
              address: str | None, seed: int = 0, split: str = "train") -> dict[str, Any]:
     """Run the shards of ``trials`` trials per hand on Ray; returns throughput figures."""

@@ -57,3 +57,13 @@ def test_killed_gen_data_resumes_without_duplicates(tmp_path: Path) -> None:
     keys = [(r["object_seed"], tuple(map(tuple, r["T_world_base"])), r["grasp_type"])
             for r in recs]
     assert len(recs) == len(set(keys)) and 4 <= len(recs) <= 8
+
+
+def test_replay_gives_a_label_per_trial_and_a_hand_moved_off_the_object_fails() -> None:
+    from services.scorer.datagen import replay_object, run_shard
+
+    recs = [r for r in run_shard("parallel", 0, 4, 3, "train") if r["label"] == 1][:2]
+    assert recs, "no stable trial to replay"
+    again = replay_object(recs)
+    assert len(again) == len(recs) and set(again) <= {0, 1}
+    assert replay_object(recs, jitter_m=0.15) == [0] * len(recs)  # closes on air

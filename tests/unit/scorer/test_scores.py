@@ -88,3 +88,14 @@ def test_held_out_parallel_trials_are_ranked_well() -> None:
     ds = build_dataset(records)
     beta = predict(load_model(SERVED_WEIGHTS), ds.features, ds.mask, ds.up_grasp)
     assert roc_auc(beta, ds.labels) > 0.85
+
+
+def test_accuracy_ceiling_bounds_the_best_guess_on_labels_that_repeat_a_fraction() -> None:
+    from services.scorer.datagen import accuracy_ceiling
+
+    rng = np.random.default_rng(0)
+    for hold in (rng.uniform(0, 1, 20000), rng.beta(0.3, 0.3, 20000), np.full(100, 0.5)):
+        agreement = float(np.mean(hold ** 2 + (1 - hold) ** 2))  # two independent runs agree
+        best = float(np.mean(np.maximum(hold, 1 - hold)))  # the Bayes-optimal scorer
+        assert best <= accuracy_ceiling(agreement) + 1e-9
+    assert accuracy_ceiling(1.0) == 1.0 and accuracy_ceiling(0.5) == 0.5
