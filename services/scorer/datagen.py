@@ -131,6 +131,7 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
 
     from services.hands.registry import load_hand
     from services.mapper.core import MapperOptions
+    from services.scorer.hoi import grasp_frames
     from sim_harness.execution import GraspCommand, HandAsset
     from sim_harness.objects import ObjectSpec
     from sim_harness.splits import procedural_split, random_urdf_split
@@ -158,10 +159,11 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
             T_jit = T.copy()  # turned about the base origin, then shifted, in the world frame
             T_jit[:3, :3] = dT[:3, :3] @ T[:3, :3]
             T_jit[:3, 3] += dT[:3, 3]
-            # records keep no pregrasp: the mapper's, back along the hand's approach axis
+            # Records keep no pregrasp: the mapper's is the grasp moved back along the CGR's
+            # approach, which is the z axis of the grasp's contact frame (PCF).
+            T_pcf = T_jit @ grasp_frames(hand, [r["grasp_type"]], np.array([r["width_m"]]))[0]
             T_pre = T_jit.copy()
-            T_pre[:3, 3] -= MapperOptions().pregrasp_offset_m * (
-                T_jit[:3, :3] @ np.asarray(hand.spec.approach_axis, np.float64))
+            T_pre[:3, 3] -= MapperOptions().pregrasp_offset_m * T_pcf[:3, 2]
             command = GraspCommand(r["grasp_type"], hand.joint_names, np.array(r["q_full"]),
                                    np.array(r["q_preshape"]), T_jit, T_pre)
             out = perturbation_trial(world.client_id, asset, command, body,

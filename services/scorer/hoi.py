@@ -36,6 +36,9 @@ class HoiBatch:
     mask: np.ndarray  # bool [K, M], True = a real contact pair
     counts: np.ndarray  # int32 [K], |X| per candidate (before truncation to M)
     up_grasp: np.ndarray  # float32 [K, 3]: world +z (against gravity) in the grasp frame
+    # float32 [K, 6]: the object cloud's centroid (m) and its RMS extent along each axis (m),
+    # in the grasp frame -- where the object's weight acts relative to the contacts
+    object_grasp: np.ndarray
 
     def __len__(self) -> int:
         return len(self.counts)
@@ -62,6 +65,20 @@ def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarr
                       workers=workers)
     keep = d <= reach_m
     return k[keep], ids[keep], d[keep]
+
+
+def object_in_grasp(T_world_grasp: np.ndarray, object_points_m: np.ndarray) -> np.ndarray:
+    """float32 [K, 6]: the cloud's centroid and RMS extent along each grasp-frame axis, from
+    its mean and covariance (one pass over the cloud, whatever K)."""
+    out = np.zeros((len(T_world_grasp), 6), np.float32)
+    if len(object_points_m) == 0:
+        return out
+    centre_w = object_points_m.mean(axis=0)
+    cov_w = np.cov(object_points_m.T, bias=True).reshape(3, 3)
+    R_gw = np.swapaxes(T_world_grasp[:, :3, :3], 1, 2)
+    out[:, :3] = np.einsum("kij,kj->ki", R_gw, centre_w - T_world_grasp[:, :3, 3])
+    out[:, 3:] = np.sqrt(np.maximum(np.einsum("kij,jl,kil->ki", R_gw, cov_w, R_gw), 0.0))
+    return out
 
 
 def grasp_frames(hand: HandModel, grasp_types: Sequence[str], width_m: np.ndarray,
@@ -96,8 +113,9 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     T_bg = np.asarray(T_base_grasp, np.float64)
     T_wg = T @ T_bg
     up = T_wg[:, 2, :3].astype(np.float32)  # R_world_grasp^T e_z: row 2 of R_world_grasp
+    obj_g = object_in_grasp(T_wg, obj_p)
     if K == 0 or len(obj_p) == 0:
-        return HoiBatch(feats, mask, np.zeros(K, np.int32), up)
+        return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g)
     # Bigger, unbalanced leaves: the queries are short-range and spatially coherent, so fewer
     # node visits beat tighter boxes (about 6 % faster here than the defaults).
     tree = tree or cKDTree(obj_p, leafsize=64, balanced_tree=False)
@@ -128,7 +146,7 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     dist, o_idx = tree.query(pts_w, k=1, distance_upper_bound=delta_d_m, workers=workers)
     hit = np.flatnonzero(np.isfinite(dist))
     if not len(hit):
-        return HoiBatch(feats, mask, np.zeros(K, np.int32), up)
+        return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g)
     k_idx, p_idx, o_hit, d_hit = k_all[hit], p_all[hit], o_idx[hit], dist[hit]
     # One pair per (candidate, object point): the nearest hand point that reached it. Pairs
     # are ordered by a fixed random rank of the object point, so the max_contacts kept are a
@@ -157,4 +175,4 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     nh = np.einsum("nij,nj->ni", T_gl[:, :3, :3], hand.surface_normal_link[p_s])
     feats[k_s, slot] = np.concatenate([po, no, ph, nh], axis=1)
     mask[k_s, slot] = True
-    return HoiBatch(feats, mask, counts, up)
+    return HoiBatch(feats, mask, counts, up, obj_g)

@@ -35,6 +35,9 @@ class ModelConfig:
     gravity: bool = True  # condition on world up in the grasp frame (not in the paper)
     coord_scale_per_m: float = 20.0  # contact coordinates enter the network in units of 5 cm
     head_context: bool = True  # the head also sees phi(|X|) and up_grasp (not in the paper)
+    # the object cloud's centroid and extent in the grasp frame join every contact and the
+    # head: where the weight acts relative to the contacts (not in the paper)
+    object_context: bool = False
 
 
 def _nearest(d: torch.Tensor, k: int) -> torch.Tensor:
@@ -95,19 +98,23 @@ class DecisionModel(nn.Module):
         super().__init__()
         self.config = config or ModelConfig()
         dim = self.config.dim
-        self.embed = nn.Sequential(nn.Linear(15 if self.config.gravity else 12, dim), nn.ReLU(),
-                                   nn.Linear(dim, dim))
+        n_in = 12 + (3 if self.config.gravity else 0) + (6 if self.config.object_context else 0)
+        self.embed = nn.Sequential(nn.Linear(n_in, dim), nn.ReLU(), nn.Linear(dim, dim))
         self.blocks = nn.ModuleList(LocalAttention(dim, self.config.k)
                                     for _ in range(self.config.layers))
         self.phi = nn.Sequential(nn.Linear(1, 16), nn.ReLU(), nn.Linear(16, 16))
         self.psi = nn.Sequential(nn.Linear(3 * dim + 16, dim), nn.ReLU(), nn.Linear(dim, 3))
-        head_in = dim + (16 + 3 if self.config.head_context else 0)
+        head_in = dim + (16 + 3 if self.config.head_context else 0) + (
+            6 if self.config.object_context else 0)
         self.head = nn.Sequential(nn.Linear(head_in, dim), nn.ReLU(), nn.Linear(dim, 1))
 
     def forward(self, features: torch.Tensor, mask: torch.Tensor,
-                up_grasp: torch.Tensor | None = None) -> torch.Tensor:
+                up_grasp: torch.Tensor | None = None,
+                object_grasp: torch.Tensor | None = None) -> torch.Tensor:
         """features [B, M, 12] (xyz first, grasp frame), mask [B, M], up_grasp [B, 3] (world +z
-        in the grasp frame; required when config.gravity) -> logits [B] (beta = sigmoid)."""
+        in the grasp frame; required when config.gravity), object_grasp [B, 6] (centroid and
+        extent, m, grasp frame; required when config.object_context) -> logits [B]
+        (beta = sigmoid)."""
         # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer.
         scale = torch.ones(features.shape[-1], dtype=features.dtype, device=features.device)
         scale[0:3] = scale[6:9] = self.config.coord_scale_per_m
@@ -118,6 +125,13 @@ class DecisionModel(nn.Module):
                 raise ValueError("this decision model needs up_grasp (config.gravity)")
             features = torch.cat(
                 [features, up_grasp[:, None].expand(-1, features.shape[1], -1)], dim=2)
+        obj = None
+        if self.config.object_context:
+            if object_grasp is None:
+                raise ValueError("this decision model needs object_grasp (config.object_context)")
+            obj = object_grasp * self.config.coord_scale_per_m
+            features = torch.cat(
+                [features, obj[:, None].expand(-1, features.shape[1], -1)], dim=2)
         x = self.embed(features) * mask[..., None]
         for block in self.blocks:
             x = block(x, pos, mask)
@@ -135,6 +149,8 @@ class DecisionModel(nn.Module):
             # which way gravity pulls, predict stability directly.
             up = up_grasp if up_grasp is not None else torch.zeros_like(z[:, :3])
             z = torch.cat([z, card, up], dim=1)
+        if obj is not None:
+            z = torch.cat([z, obj], dim=1)
         return self.head(z)[:, 0]
 
 

@@ -30,7 +30,7 @@ from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 OBJECT_SPACING_M = 0.003
 OBJECT_SAMPLES_MAX = 16384
 # What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
-HOI_CACHE_VERSION = (f"hoi/4 grasp-frame random-subset delta_d={DELTA_D_M} "
+HOI_CACHE_VERSION = (f"hoi/5 object-context grasp-frame random-subset delta_d={DELTA_D_M} "
                      f"spacing={OBJECT_SPACING_M} max_contacts=64")
 
 
@@ -42,10 +42,12 @@ class HoiDataset:
     hands: np.ndarray  # str [N]
     cgr_probability: np.ndarray  # float32 [N], NaN where the record predates the field
     up_grasp: np.ndarray  # float32 [N, 3], world +z in each trial's grasp frame
+    object_grasp: np.ndarray  # float32 [N, 6], object centroid and extent (m), grasp frame
 
     def subset(self, keep: np.ndarray) -> HoiDataset:
         return HoiDataset(self.features[keep], self.mask[keep], self.labels[keep],
-                          self.hands[keep], self.cgr_probability[keep], self.up_grasp[keep])
+                          self.hands[keep], self.cgr_probability[keep], self.up_grasp[keep],
+                          self.object_grasp[keep])
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -87,7 +89,7 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
 def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
     from services.hands.registry import load_hand
 
-    feats, masks, ups = [], [], []
+    feats, masks, ups, objs = [], [], [], []
     order: list[int] = []
     for (hand_name, kind, seed, pos, quat), idx in record_groups(records).items():
         try:
@@ -103,17 +105,18 @@ def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
         feats.append(hoi.features)
         masks.append(hoi.mask)
         ups.append(hoi.up_grasp)
+        objs.append(hoi.object_grasp)
         order.extend(idx)
     recs = [records[i] for i in order]
     if not recs:
         return HoiDataset(np.zeros((0, 64, 12), np.float32), np.zeros((0, 64), bool),
                           np.zeros(0, np.float32), np.zeros(0, "<U1"), np.zeros(0, np.float32),
-                          np.zeros((0, 3), np.float32))
+                          np.zeros((0, 3), np.float32), np.zeros((0, 6), np.float32))
     return HoiDataset(np.concatenate(feats), np.concatenate(masks),
                       np.array([r["label"] for r in recs], np.float32),
                       np.array([r["hand"] for r in recs]),
                       np.array([r.get("cgr_probability", np.nan) for r in recs], np.float32),
-                      np.concatenate(ups))
+                      np.concatenate(ups), np.concatenate(objs))
 
 
 def save_dataset(ds: HoiDataset, path: Path) -> None:
@@ -122,14 +125,18 @@ def save_dataset(ds: HoiDataset, path: Path) -> None:
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
     np.savez_compressed(tmp, features=ds.features, mask=ds.mask, labels=ds.labels,
                         hands=ds.hands, cgr_probability=ds.cgr_probability,
-                        up_grasp=ds.up_grasp, version=np.array(HOI_CACHE_VERSION))
+                        up_grasp=ds.up_grasp, object_grasp=ds.object_grasp,
+                        version=np.array(HOI_CACHE_VERSION))
     os.replace(tmp, path)
 
 
 def load_dataset(path: Path) -> HoiDataset:
     with np.load(path, allow_pickle=False) as z:
         return HoiDataset(z["features"], z["mask"], z["labels"], z["hands"],
-                          z["cgr_probability"], z["up_grasp"])
+                          z["cgr_probability"], z["up_grasp"], z["object_grasp"])
+
+
+OBJECT_SIGMA_M = 0.005  # training noise on the object centroid and extent
 
 
 def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator,
@@ -142,8 +149,8 @@ def augment(features: torch.Tensor, mask: torch.Tensor, gen: torch.Generator,
     return (features + noise) * mask[..., None]
 
 
-def reflect(features: torch.Tensor, up_grasp: torch.Tensor, gen: torch.Generator,
-            ) -> tuple[torch.Tensor, torch.Tensor]:
+def reflect(features: torch.Tensor, up_grasp: torch.Tensor, object_grasp: torch.Tensor,
+            gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Each sample mirrored at random in x (swapping the closing sides) and in y. Rigid-body
     contact with isotropic friction is mirror-symmetric, so the mirrored grasp -- hand,
     object and gravity reflected together -- holds iff the original does: labels are kept.
@@ -154,7 +161,9 @@ def reflect(features: torch.Tensor, up_grasp: torch.Tensor, gen: torch.Generator
     s[:, 0::3], s[:, 1::3] = sign[:, :1], sign[:, 1:]
     u = torch.ones(len(features), 3)
     u[:, :2] = sign
-    return features * s[:, None], up_grasp * u
+    o = torch.ones(len(features), 6)
+    o[:, :2] = sign  # the centroid reflects; the extent does not
+    return features * s[:, None], up_grasp * u, object_grasp * o
 
 
 def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
@@ -185,6 +194,7 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
     X = torch.from_numpy(ds.features)
     Mk = torch.from_numpy(ds.mask)
     U = torch.from_numpy(ds.up_grasp)
+    OBJ = torch.from_numpy(ds.object_grasp)
     Y = torch.from_numpy(ds.labels)
     W = torch.from_numpy(balanced_weights(ds.labels, ds.hands))
     t0 = time.monotonic()
@@ -198,10 +208,12 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
             if contact_dropout > 0:
                 rate = torch.rand(len(b), 1, generator=gen) * contact_dropout
                 m = m & (torch.rand(m.shape, generator=gen) >= rate)
-            x, u = X[b], U[b]
+            x, u, o = X[b], U[b], OBJ[b]
             if mirror:
-                x, u = reflect(x, u, gen)
-            logits = model(augment(x, m, gen, coord_sigma_m), m, u)
+                x, u, o = reflect(x, u, o, gen)
+            # a perceived cloud is partial: its centroid and extent are off by some mm
+            o = o + torch.randn(o.shape, generator=gen) * OBJECT_SIGMA_M
+            logits = model(augment(x, m, gen, coord_sigma_m), m, u, o)
             loss = F.binary_cross_entropy_with_logits(logits, Y[b], weight=W[b])
             opt.zero_grad()
             loss.backward()
@@ -217,7 +229,8 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
 
 @torch.no_grad()
 def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
-            up_grasp: np.ndarray, batch: int = 128) -> np.ndarray:
+            up_grasp: np.ndarray, object_grasp: np.ndarray | None = None,
+            batch: int = 128) -> np.ndarray:
     """beta for every candidate. Candidates are batched by contact count and each batch cut
     to its longest contact set (the padding is masked out anyway): the cost follows the
     contacts rather than the padded width. Attention costs |X|^2, so batches of 128 rather
@@ -237,7 +250,9 @@ def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
             width = m.shape[1]
         logits = model(torch.from_numpy(np.ascontiguousarray(features[idx, :width])),
                        torch.from_numpy(np.ascontiguousarray(m[:, :width])),
-                       torch.from_numpy(np.ascontiguousarray(up_grasp[idx])))
+                       torch.from_numpy(np.ascontiguousarray(up_grasp[idx])),
+                       None if object_grasp is None else
+                       torch.from_numpy(np.ascontiguousarray(object_grasp[idx])))
         beta[idx] = torch.sigmoid(logits).numpy()
     return beta
 
@@ -329,7 +344,8 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                         + ("; random reflections in the grasp frame's x and y" if mirror
                            else ""),
         **provenance,
-        "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_grasp), d)
+        "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_grasp,
+                                        d.object_grasp), d)
                  for name, d in scored.items() if len(d)},
     }
     out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")

@@ -34,3 +34,20 @@ def test_parallel_grasp_on_a_box_touches_both_faces_and_air_touches_nothing() ->
     assert contacts[:, 0].min() < -0.015 and contacts[:, 0].max() > 0.015
     # Each contact's hand point is within delta_d of its object point.
     assert np.linalg.norm(contacts[:, 0:3] - contacts[:, 6:9], axis=1).max() < 0.01
+
+
+def test_object_context_is_the_cloud_centroid_and_extent_in_each_grasp_frame() -> None:
+    from services.scorer.hoi import object_in_grasp
+
+    rng = np.random.default_rng(0)
+    half = np.array([0.05, 0.02, 0.01])
+    cloud = rng.uniform(-half, half, (4000, 3)) + np.array([0.3, 0.0, 0.1])
+    T = np.tile(np.eye(4), (2, 1, 1))
+    T[1, :3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # grasp x = world y
+    T[:, :3, 3] = [0.3, 0.0, 0.0]
+    out = object_in_grasp(T, cloud)
+    assert np.allclose(out[0, :3], [0, 0, 0.1], atol=2e-3)
+    assert np.allclose(out[1, :3], [0, 0, 0.1], atol=2e-3)
+    # uniform on [-a, a]: RMS a / sqrt(3); the turned frame swaps the x and y extents
+    assert np.allclose(out[0, 3:], half / np.sqrt(3), rtol=0.05)
+    assert np.allclose(out[1, 3:], half[[1, 0, 2]] / np.sqrt(3), rtol=0.05)

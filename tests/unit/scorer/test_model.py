@@ -92,7 +92,7 @@ def _synthetic(n: int, rng: np.random.Generator) -> HoiDataset:
         labels[i] = float(two_sided)
     return HoiDataset(feats, np.ones((n, 16), bool), labels, np.array(["toy"] * n),
                       np.full(n, np.nan, np.float32), np.tile([0.0, 0.0, 1.0], (n, 1)).astype(
-                          np.float32))
+                          np.float32), np.zeros((n, 6), np.float32))
 
 
 def test_training_learns_a_contact_rule_and_beats_chance() -> None:
@@ -119,9 +119,11 @@ def test_reflection_mirrors_hand_object_and_gravity_together() -> None:
     rng = np.random.default_rng(2)
     x = torch.from_numpy(rng.normal(size=(64, 5, 12)).astype(np.float32))
     up = torch.from_numpy(rng.normal(size=(64, 3)).astype(np.float32))
-    xr, ur = reflect(x, up, torch.Generator().manual_seed(0))
+    obj = torch.from_numpy(rng.normal(size=(64, 6)).astype(np.float32))
+    xr, ur, objr = reflect(x, up, obj, torch.Generator().manual_seed(0))
     sign = (ur / up)[:, :2]  # per sample: +-1 in x and y
     assert torch.all(sign.abs() == 1) and torch.equal(ur[:, 2], up[:, 2])
+    assert torch.allclose(objr[:, :2], obj[:, :2] * sign) and torch.equal(objr[:, 2:], obj[:, 2:])
     assert (sign == -1).any(dim=0).all() and (sign == 1).any(dim=0).all()  # both occur
     for axis in range(3):  # p_o, n_o, p_h, n_h: the same reflection, z never
         want = x[..., axis::3] * (sign[:, axis, None, None] if axis < 2 else 1.0)
@@ -131,3 +133,25 @@ def test_reflection_mirrors_hand_object_and_gravity_together() -> None:
     model = train_model(train, epochs=8, batch=32, lr=3e-3, mirror=True)
     rows = evaluate(predict(model, test.features, test.mask, test.up_grasp), test)
     assert rows["toy"]["accuracy"] > 0.8
+
+
+def test_object_context_lets_the_model_use_where_the_object_sits() -> None:
+    """Same contacts, label decided by the object centroid (above or below the contacts):
+    only the model that sees object_grasp can learn it, and it refuses to run without it."""
+    rng = np.random.default_rng(3)
+
+    def data(n: int) -> HoiDataset:
+        ds = _synthetic(n, rng)
+        below = rng.random(n) < 0.5
+        ds.object_grasp[:, 2] = np.where(below, -0.04, 0.04)
+        ds.labels = below.astype(np.float32)
+        return ds
+
+    train, test = data(256), data(128)
+    model = train_model(train, epochs=8, batch=32, lr=3e-3, config=ModelConfig(
+        object_context=True))
+    rows = evaluate(predict(model, test.features, test.mask, test.up_grasp, test.object_grasp),
+                    test)
+    assert rows["toy"]["accuracy"] > 0.9
+    with pytest.raises(ValueError, match="object_grasp"):
+        predict(model, test.features, test.mask, test.up_grasp)
