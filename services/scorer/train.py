@@ -342,7 +342,9 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                         "normals" + (f"; up to {contact_dropout:.0%} of the contacts dropped"
                                      if contact_dropout > 0 else "")
                         + ("; random reflections in the grasp frame's x and y" if mirror
-                           else ""),
+                           else "")
+                        + (f"; {OBJECT_SIGMA_M * 1000:g} mm on the object centroid and extent"
+                           if config.object_context else ""),
         **provenance,
         "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_grasp,
                                         d.object_grasp), d)
