@@ -58,6 +58,12 @@ def procedural_split(seed: int) -> str:
     raise AssertionError("unreachable: the ranges cover every non-negative seed")
 
 
+def object_split(kind: str, seed: int) -> str:
+    """The split that owns an object of ``kind`` with ``seed`` (a random_urdf index for
+    kind "random_urdf", a procedural seed otherwise)."""
+    return random_urdf_split(seed) if kind == "random_urdf" else procedural_split(seed)
+
+
 def scene_seed_split_ok(split: str, seed: int) -> bool:
     check_split(split)
     if not 0 <= seed <= SCENE_SEED_MAX:

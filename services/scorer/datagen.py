@@ -134,36 +134,34 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
     from services.scorer.hoi import grasp_frames
     from sim_harness.execution import GraspCommand, HandAsset
     from sim_harness.objects import ObjectSpec
-    from sim_harness.splits import procedural_split, random_urdf_split
+    from sim_harness.splits import object_split
     from sim_harness.trials import perturbation_trial
     from sim_harness.world import World
 
     r0 = records[0]
     kind, obj_seed = r0["object_kind"], r0["object_seed"]
-    split = random_urdf_split(obj_seed) if kind == "random_urdf" else procedural_split(obj_seed)
     hand = load_hand(r0["hand"])
     asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
     rng = np.random.default_rng([seed, obj_seed, zlib.crc32(kind.encode())])
+    # Records keep no pregrasp: the mapper's is the grasp moved back along the CGR's approach,
+    # the z axis of the grasp's contact frame (PCF).
+    T_base_pcf = grasp_frames(hand, [r["grasp_type"] for r in records],
+                              np.array([r["width_m"] for r in records]))
+    pregrasp_offset_m = MapperOptions().pregrasp_offset_m
     labels = []
     with World(seed=seed) as world:
-        body = world.add_object(ObjectSpec(kind, obj_seed, split), r0["object_position_m"],
-                                r0["object_orientation_xyzw"])
-        for r in records:
+        body = world.add_object(ObjectSpec(kind, obj_seed, object_split(kind, obj_seed)),
+                                r0["object_position_m"], r0["object_orientation_xyzw"])
+        for r, T_bp in zip(records, T_base_pcf, strict=True):
             world.set_pose(body, r["object_position_m"], r["object_orientation_xyzw"])
-            dT = np.eye(4)
             direction = rng.normal(size=(2, 3))
             direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-            dT[:3, :3] = Rotation.from_rotvec(direction[0] * np.radians(jitter_deg)).as_matrix()
-            dT[:3, 3] = direction[1] * jitter_m
-            T = np.array(r["T_world_base"])
-            T_jit = T.copy()  # turned about the base origin, then shifted, in the world frame
-            T_jit[:3, :3] = dT[:3, :3] @ T[:3, :3]
-            T_jit[:3, 3] += dT[:3, 3]
-            # Records keep no pregrasp: the mapper's is the grasp moved back along the CGR's
-            # approach, which is the z axis of the grasp's contact frame (PCF).
-            T_pcf = T_jit @ grasp_frames(hand, [r["grasp_type"]], np.array([r["width_m"]]))[0]
+            T_jit = np.array(r["T_world_base"])  # turned about the base origin, then shifted
+            T_jit[:3, :3] = Rotation.from_rotvec(
+                direction[0] * np.radians(jitter_deg)).as_matrix() @ T_jit[:3, :3]
+            T_jit[:3, 3] += direction[1] * jitter_m
             T_pre = T_jit.copy()
-            T_pre[:3, 3] -= MapperOptions().pregrasp_offset_m * T_pcf[:3, 2]
+            T_pre[:3, 3] -= pregrasp_offset_m * (T_jit[:3, :3] @ T_bp[:3, 2])
             command = GraspCommand(r["grasp_type"], hand.joint_names, np.array(r["q_full"]),
                                    np.array(r["q_preshape"]), T_jit, T_pre)
             out = perturbation_trial(world.client_id, asset, command, body,
@@ -189,11 +187,11 @@ def label_agreement(root: Path, jitters: list[tuple[float, float]], workers: int
     from services.scorer.train import load_records, record_groups
 
     records = load_records(root)
-    groups = list(record_groups(records).values())
+    groups = record_groups(records).values()
+    jobs = [[records[i] for i in idx] for idx in groups]
     rows = []
     with ProcessPoolExecutor(workers) as pool:
         for jitter_m, jitter_deg in jitters:
-            jobs = [[records[i] for i in idx] for idx in groups]
             agree: dict[str, list[int]] = {}
             t0 = time.monotonic()
             for n, (job, labels) in enumerate(zip(jobs, pool.map(

@@ -74,13 +74,13 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
     recorded object at its pose."""
     from adavlg.codecs import quat_xyzw_to_matrix
     from sim_harness.objects import ObjectSpec, build_asset
-    from sim_harness.splits import procedural_split, random_urdf_split
+    from sim_harness.splits import object_split
 
-    split = random_urdf_split(seed) if kind == "random_urdf" else procedural_split(seed)
     T = np.eye(4)
     T[:3, :3] = quat_xyzw_to_matrix(np.array(orientation_xyzw))
     T[:3, 3] = position_m
-    mesh = build_asset(ObjectSpec(kind, seed, split)).mesh().copy().apply_transform(T)
+    spec = ObjectSpec(kind, seed, object_split(kind, seed))
+    mesh = build_asset(spec).mesh().copy().apply_transform(T)
     n = int(np.clip(mesh.area / OBJECT_SPACING_M ** 2, 256, OBJECT_SAMPLES_MAX))
     pts, faces = mesh.sample(n, return_index=True, seed=0)
     return np.asarray(pts), np.asarray(mesh.face_normals[faces])
