@@ -78,6 +78,19 @@ def remove_outliers(points: np.ndarray, k: int = 8, std_ratio: float = 2.5) -> n
     return mean <= mean.mean() + std_ratio * mean.std()
 
 
+def object_surface(points: np.ndarray, view_index: np.ndarray, camera_centres_m: np.ndarray,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Object points [N, 3] (voxelised, off the table) -> the points kept after outlier
+    removal, their k-NN normals turned toward the camera that saw each point, their view
+    indices, and the keep-mask over the input."""
+    keep = remove_outliers(points) if len(points) > 8 else np.ones(len(points), bool)
+    pts, vid = points[keep], view_index[keep]
+    nrm = estimate_normals(pts) if len(pts) >= 3 else np.zeros_like(pts)
+    flip = np.sum(nrm * (camera_centres_m[vid] - pts), axis=1) < 0
+    nrm[flip] *= -1
+    return pts, nrm, vid, keep
+
+
 def fuse_views(views: list[RgbdView], voxel_m: float = 0.003,
                workspace: tuple[np.ndarray, np.ndarray] = DEFAULT_WORKSPACE_M,
                table: Plane | None = None, table_voxel_m: float = 0.01,
@@ -113,14 +126,9 @@ def fuse_views(views: list[RgbdView], voxel_m: float = 0.003,
         points, colors, view_index, on_table = (points[keep], colors[keep], view_index[keep],
                                                 on_table[keep])
     obj = ~on_table
-    o_pts, o_col, o_vid = points[obj], colors[obj], view_index[obj]
-    if len(o_pts) > 8:
-        keep = remove_outliers(o_pts)
-        o_pts, o_col, o_vid = o_pts[keep], o_col[keep], o_vid[keep]
-    o_nrm = estimate_normals(o_pts) if len(o_pts) >= 3 else np.zeros_like(o_pts)
     centres = np.stack([v.T_world_camera[:3, 3] for v in views])
-    flip = np.sum(o_nrm * (centres[o_vid] - o_pts), axis=1) < 0
-    o_nrm[flip] *= -1
+    o_pts, o_nrm, o_vid, keep = object_surface(points[obj], view_index[obj], centres)
+    o_col = colors[obj][keep]
     t_pts, t_col, t_vid = voxel_downsample(points[on_table], table_voxel_m, colors[on_table],
                                            view_index[on_table]) if on_table.any() else (
         np.zeros((0, 3)), np.zeros((0, 3), np.uint8), np.zeros(0, np.int32))

@@ -25,13 +25,17 @@ import torch.nn.functional as F
 from services.scorer.hoi import DELTA_D_M, extract_hoi, grasp_frames
 from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 
-# Object clouds are sampled at the density perception delivers (one point per 3 mm voxel of
-# surface), so contact counts mean the same in training and in a served request.
+# Object clouds are what perception would deliver of the object (see `object_cloud`), at its
+# voxel (3 mm), so contact counts and the cloud's extent mean the same in training as in a
+# served request. "mesh" (the complete surface, sampled at the same density) is kept for
+# comparison: it knows the bottom and the occluded sides that no camera sees.
 OBJECT_SPACING_M = 0.003
 OBJECT_SAMPLES_MAX = 16384
+OBJECT_CLOUD = "rendered"
+TABLE_BAND_M = 0.005  # perception takes points this close to the table top for table
 # What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
-HOI_CACHE_VERSION = (f"hoi/5 object-context grasp-frame random-subset delta_d={DELTA_D_M} "
-                     f"spacing={OBJECT_SPACING_M} max_contacts=64")
+HOI_CACHE_VERSION = (f"hoi/6 object-context grasp-frame random-subset delta_d={DELTA_D_M} "
+                     f"spacing={OBJECT_SPACING_M} max_contacts=64 cloud={OBJECT_CLOUD}")
 
 
 @dataclass
@@ -69,35 +73,88 @@ def record_groups(records: list[dict[str, Any]]) -> dict[tuple, list[int]]:
 
 
 def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tuple,
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Surface points [N, 3] (one per OBJECT_SPACING_M squared of area) and normals of a
-    recorded object at its pose."""
+                 source: str = OBJECT_CLOUD) -> tuple[np.ndarray, np.ndarray]:
+    """Points [N, 3] and unit normals [N, 3] of a recorded object at its pose, world frame.
+
+    ``rendered``: the object alone on the table as the default camera rig sees it, fused the
+    way perception fuses a request's views (back-projected object pixels, 3 mm voxels, no
+    points within TABLE_BAND_M of the table top, outliers removed, k-NN normals toward the
+    seeing camera); the pixels are picked by the renderer's segmentation (ground truth is
+    fine here: this is training/evaluation data). ``mesh``: the complete surface sampled,
+    one point per OBJECT_SPACING_M squared of area, with face normals."""
     from adavlg.codecs import quat_xyzw_to_matrix
     from sim_harness.objects import ObjectSpec, build_asset
     from sim_harness.splits import object_split
 
+    spec = ObjectSpec(kind, seed, object_split(kind, seed))
+    if source == "rendered":
+        return _rendered_cloud(spec, position_m, orientation_xyzw)
+    if source != "mesh":
+        raise ValueError(f"object cloud source '{source}': expected 'rendered' or 'mesh'")
     T = np.eye(4)
     T[:3, :3] = quat_xyzw_to_matrix(np.array(orientation_xyzw))
     T[:3, 3] = position_m
-    spec = ObjectSpec(kind, seed, object_split(kind, seed))
     mesh = build_asset(spec).mesh().copy().apply_transform(T)
     n = int(np.clip(mesh.area / OBJECT_SPACING_M ** 2, 256, OBJECT_SAMPLES_MAX))
     pts, faces = mesh.sample(n, return_index=True, seed=0)
     return np.asarray(pts), np.asarray(mesh.face_normals[faces])
 
 
-def build_dataset(records: list[dict[str, Any]]) -> HoiDataset:
+def _rendered_cloud(spec: Any, position_m: tuple, orientation_xyzw: tuple,
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    from services.perception.fusion import object_surface, voxel_downsample
+    from sim_harness.cameras import RigSpec, backproject, make_rig
+    from sim_harness.world import World
+
+    with World() as world:
+        body = world.add_object(spec, position_m, orientation_xyzw)
+        cameras = make_rig(RigSpec(), world.table.top_z_m)
+        pts, views = [], []
+        for i, cam in enumerate(cameras):
+            frame = world.render(cam)
+            p = backproject(frame.depth_m, cam.intrinsics, cam.T_world_camera,
+                            frame.body_id == body)
+            pts.append(p)
+            views.append(np.full(len(p), i, np.int32))
+        top_z_m = world.table.top_z_m
+    points, view_index = voxel_downsample(np.concatenate(pts), OBJECT_SPACING_M,
+                                          np.concatenate(views))
+    above = points[:, 2] - top_z_m >= TABLE_BAND_M
+    centres = np.stack([c.T_world_camera[:3, 3] for c in cameras])
+    points, normals, _, _ = object_surface(points[above], view_index[above], centres)
+    return points, normals
+
+
+def _group_cloud(key: tuple) -> tuple[np.ndarray, np.ndarray]:
+    _, kind, seed, pos, quat = key
+    return object_cloud(kind, seed, pos, quat)
+
+
+def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset:
+    """The HOI of every record. The object clouds (rendered: ~0.15 s per object pose) are
+    made by ``workers`` processes; progress goes to stderr."""
+    from concurrent.futures import ProcessPoolExecutor
+
     from services.hands.registry import load_hand
 
+    groups = record_groups(records)
+    clouds: list[tuple[np.ndarray, np.ndarray]] = []
+    with ProcessPoolExecutor(max(1, workers)) as pool:
+        for i, cloud in enumerate(pool.map(_group_cloud, groups, chunksize=8)):
+            clouds.append(cloud)
+            if (i + 1) % 100 == 0 or i + 1 == len(groups):
+                print(f"\r  object clouds {i + 1}/{len(groups)}", end="", file=sys.stderr,
+                      flush=True)
+    if groups:
+        print(file=sys.stderr)
     feats, masks, ups, objs = [], [], [], []
     order: list[int] = []
-    for (hand_name, kind, seed, pos, quat), idx in record_groups(records).items():
+    for ((hand_name, *_), idx), (pts, nrm) in zip(groups.items(), clouds, strict=True):
         try:
             hand = load_hand(hand_name)
         except KeyError as exc:  # e.g. a user hand's records on a machine without that hand
             raise KeyError(f"trials of hand '{hand_name}': {exc.args[0]}; add the hand "
                            "first (`adavlg hands add`)") from exc
-        pts, nrm = object_cloud(kind, seed, pos, quat)
         frames = grasp_frames(hand, [records[i]["grasp_type"] for i in idx],
                               np.array([records[i]["width_m"] for i in idx]))
         hoi = extract_hoi(hand, np.array([records[i]["T_world_base"] for i in idx]),

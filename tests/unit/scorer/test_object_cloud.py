@@ -1,0 +1,44 @@
+"""Training clouds look like perceived ones: what the rig sees, not the whole mesh."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.scorer.train import TABLE_BAND_M, object_cloud
+from sim_harness.objects import ObjectSpec
+from sim_harness.world import World
+
+
+@pytest.fixture(scope="module")
+def resting_box() -> tuple[tuple, tuple, float]:
+    """A training-split box settled on the table: its recorded pose."""
+    with World(seed=0) as world:
+        body = world.add_object(ObjectSpec("box", 3, "train"), (0.0, 0.0, 0.15))
+        world.settle()
+        pose = world.pose(body)
+        return tuple(pose.position_m), tuple(pose.orientation_xyzw), world.table.top_z_m
+
+
+def test_rendered_cloud_misses_the_bottom_the_mesh_cloud_has(resting_box):
+    pos, quat, top_z_m = resting_box
+    seen, seen_n = object_cloud("box", 3, pos, quat)
+    full, _ = object_cloud("box", 3, pos, quat, source="mesh")
+    assert len(seen) > 100
+    # no camera sees the face on the table, and perception gives the band above it to the table
+    assert (seen[:, 2] - top_z_m).min() >= TABLE_BAND_M
+    assert (full[:, 2] - top_z_m).min() < 0.001
+    assert seen[:, 2].mean() > full[:, 2].mean() + 0.002
+    # the visible sides are all there: same footprint as the complete surface
+    np.testing.assert_allclose(np.ptp(seen[:, :2], axis=0), np.ptp(full[:, :2], axis=0),
+                               atol=0.01)
+    np.testing.assert_allclose(np.linalg.norm(seen_n, axis=1), 1.0, atol=1e-5)
+    # k-NN normals turned toward the cameras point out of a convex box
+    outward = np.sum(seen_n * (seen - full.mean(axis=0)), axis=1) > 0
+    assert outward.mean() > 0.95
+
+
+def test_unknown_cloud_source_is_refused(resting_box):
+    pos, quat, _ = resting_box
+    with pytest.raises(ValueError, match="source"):
+        object_cloud("box", 3, pos, quat, source="lidar")
