@@ -198,7 +198,8 @@ def cmd_scorer(args: argparse.Namespace) -> int:
     hands = args.hands.split(",")
     out = Path(args.out or f"data/scorer/{args.split}")
     stats = gen_data(out, hands, args.trials, args.per_shard, args.workers,
-                     args.address, args.seed, split=args.split)
+                     args.address, args.seed, split=args.split,
+                     candidates_from=args.candidates_from)
     print(json.dumps({"hands": hands, **stats}, indent=2))
     return 0
 
@@ -313,6 +314,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = ss.add_parser("gen-data", help="trial-and-error data on training objects, on Ray")
     g.add_argument("--trials", type=int, default=1000, help="trials per hand")
     g.add_argument("--per-shard", type=int, default=40, help="trials per shard (one object)")
+    g.add_argument("--candidates-from", choices=("rendered", "mesh"), default="rendered",
+                   help="plan the candidates on what the camera rig sees of the object (as "
+                        "in service) or on its complete surface")
     g.add_argument("--workers", type=int, default=2, help="local Ray workers")
     g.add_argument("--address", default=None, help="Ray cluster address (default: local)")
     g.add_argument("--hands", default="parallel,dh3,allegro,inspire")

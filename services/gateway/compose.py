@@ -13,6 +13,8 @@ from adavlg.codecs import (
 )
 from adavlg.v1 import grasp_pb2, perception_pb2, types_pb2
 
+UNKNOWN_INSTANCE = 0
+
 
 def pixel_point(view: types_pb2.CameraView, u: int, v: int, field: str) -> np.ndarray:
     """World point under pixel (u, v) of a view, from its own depth."""
@@ -76,3 +78,27 @@ def slice_interface(scene: perception_pb2.PerceiveResponse, points_m: np.ndarray
         arr = from_ndarray(getattr(c, name), f"perception.cgrs.{name}")
         getattr(iface.cgrs, name).CopyFrom(to_ndarray(arr[keep]))
     return iface
+
+
+def instance_objects(points_m: np.ndarray, normals: np.ndarray, instance_ids: np.ndarray,
+                     targets: list[int]) -> dict[int, types_pb2.ObjectGeometry]:
+    """Each target instance's own points and normals. A grasp is scored against the object
+    it was planned on: its neighbours' points would add contacts to its HOI that are
+    collisions, not holds, and move the object context the scorer reads."""
+    out = {}
+    for inst in targets:
+        on = instance_ids == inst
+        geom = types_pb2.ObjectGeometry(instance_id=int(inst))
+        geom.points_m.CopyFrom(to_ndarray(points_m[on], "float32"))
+        geom.normals.CopyFrom(to_ndarray(normals[on], "float32"))
+        out[int(inst)] = geom
+    return out
+
+
+def group_by_instance(candidate_instances: np.ndarray, known: set[int],
+                      ) -> dict[int, np.ndarray]:
+    """Candidate indices (request order) per instance with a geometry of its own; candidates
+    on an unknown instance (0, or one not in ``known``) under UNKNOWN_INSTANCE."""
+    inst = np.where(np.isin(candidate_instances, list(known)), candidate_instances,
+                    UNKNOWN_INSTANCE)
+    return {int(i): np.flatnonzero(inst == i) for i in np.unique(inst)}

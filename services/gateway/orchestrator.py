@@ -6,11 +6,13 @@ Shared by the HTTP API and the gRPC ``GraspService``: both build a ``PlanGraspRe
 
 from __future__ import annotations
 
+import asyncio
 import json
 import time
 from pathlib import Path
 
 import grpc
+import numpy as np
 
 from adavlg.codecs import from_ndarray
 from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, scorer_pb2, types_pb2
@@ -110,8 +112,9 @@ class GraspPlanner:
         ids = from_ndarray(scene.instance_ids, "perception.instance_ids")
         targets = compose.select_instances(request, scene, points, ids)
         iface = compose.slice_interface(scene, points, normals, ids, targets)
+        objects = compose.instance_objects(points, normals, ids, targets)
         response = await self._base_policy(request, iface, scene.points_m, scene.table_z_m,
-                                           deadline)
+                                           deadline, objects)
         response.scene_id = scene.scene_id
         if len(targets) == 1:
             response.target.instance_id = targets[0]
@@ -126,8 +129,11 @@ class GraspPlanner:
     async def _base_policy(self, request: grasp_pb2.PlanGraspRequest,
                            interface: types_pb2.GraspInterface, scene_points_m: types_pb2.NdArray,
                            table_z_m: float | None, deadline: Deadline,
+                           objects: dict[int, types_pb2.ObjectGeometry] | None = None,
                            ) -> grasp_pb2.PlanGraspResponse:
-        """Mapper then scorer on one grasp interface."""
+        """Mapper then scorer on one grasp interface. ``objects``: each instance's own
+        geometry, when the interface spans several (the scorer then judges every candidate
+        against the instance it was planned on)."""
         map_request = mapper_pb2.MapRequest(
             hand=request.hand, interface=interface, scene_points_m=scene_points_m,
             constraints=request.constraints)
@@ -145,7 +151,8 @@ class GraspPlanner:
         ranking = types_pb2.RANKING_CGR_PROBABILITY
         if grasps:
             t0 = time.perf_counter()
-            ranking, grasps = await self._rank(request.hand, interface.object, grasps, deadline)
+            ranking, grasps = await self._rank(request.hand, interface.object, grasps, deadline,
+                                               objects or {})
             grasps = grasps[:wanted]
             stage_ms["scorer"] = (time.perf_counter() - t0) * 1000
         response = grasp_pb2.PlanGraspResponse(
@@ -171,23 +178,36 @@ class GraspPlanner:
 
     async def _rank(self, hand: str, obj: types_pb2.ObjectGeometry,
                     grasps: list[types_pb2.HandGrasp], deadline: Deadline,
+                    objects: dict[int, types_pb2.ObjectGeometry] | None = None,
                     ) -> tuple[int, list[types_pb2.HandGrasp]]:
         """Rank by the scorer's beta (beta > 0.5 first); fall back to CGR probability order.
 
-        The mapper already returns candidates by CGR probability, so the fallback keeps them.
+        Candidates are scored per instance against that instance's geometry in ``objects``
+        (one Score call each, concurrently), the rest against ``obj``. The mapper already
+        returns candidates by CGR probability, so the fallback keeps them.
         """
+        objects = objects or {}
+        groups = compose.group_by_instance(
+            np.array([g.source.instance_id for g in grasps], np.int64), set(objects))
+        timeout = min(deadline.remaining(), self.scorer_budget_s)
         try:
-            scored = await self.backends.scorer.Score(
-                scorer_pb2.ScoreRequest(hand=hand, object=obj, candidates=grasps),
-                timeout=min(deadline.remaining(), self.scorer_budget_s), metadata=self.metadata())
+            answers = await asyncio.gather(*(
+                self.backends.scorer.Score(
+                    scorer_pb2.ScoreRequest(hand=hand, object=objects.get(inst, obj),
+                                            candidates=[grasps[i] for i in idx]),
+                    timeout=timeout, metadata=self.metadata())
+                for inst, idx in groups.items()))
         except grpc.aio.AioRpcError as exc:
             if exc.code() in (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
                               grpc.StatusCode.DEADLINE_EXCEEDED):
                 return self._rank_without_scorer(hand, grasps)
             raise
-        beta = from_ndarray(scored.stability, "scorer.stability", shape=(len(grasps),))
-        contacts = from_ndarray(scored.contact_counts, "scorer.contact_counts",
-                                shape=(len(grasps),))
+        beta = np.zeros(len(grasps), np.float32)
+        contacts = np.zeros(len(grasps), np.int64)
+        for idx, scored in zip(groups.values(), answers, strict=True):
+            beta[idx] = from_ndarray(scored.stability, "scorer.stability", shape=(len(idx),))
+            contacts[idx] = from_ndarray(scored.contact_counts, "scorer.contact_counts",
+                                         shape=(len(idx),))
         for g, b, c in zip(grasps, beta, contacts, strict=True):
             g.score = float(b)
             g.contact_count = int(c)

@@ -40,6 +40,9 @@ class TrialRecord:
     rotation_deg: float
     cgr_probability: float = float("nan")  # the analytic baseline's score (older shards: NaN)
     candidate_rank: int = -1  # position in the mapper's ranking (0 = its best)
+    # the cloud the candidates were planned on: "rendered" (what the rig sees, as in a served
+    # request) or "mesh" (the complete surface; every shard before the field existed)
+    candidates_from: str = "mesh"
 
 
 def balanced_order(type_index: np.ndarray, n_types: int, limit: int,
@@ -61,6 +64,37 @@ def balanced_order(type_index: np.ndarray, n_types: int, limit: int,
     return order
 
 
+# Perception gives the points this close to the table top to the table (fusion.fuse_views).
+TABLE_BAND_M = 0.005
+
+
+def rendered_object_cloud(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
+    """What perception would make of ``body`` in ``world``: the default camera rig renders
+    it, its pixels (picked by the renderer's segmentation: this is training data) are
+    back-projected and fused as a request's views are (3 mm voxels, no points within
+    TABLE_BAND_M of the table top, outliers removed, k-NN normals toward the seeing camera).
+    Points [N, 3] and unit normals [N, 3], world frame."""
+    from services.perception.core import PerceptionOptions
+    from services.perception.fusion import object_surface, voxel_downsample
+    from sim_harness.cameras import RigSpec, backproject, make_rig
+
+    cameras = make_rig(RigSpec(), world.table.top_z_m)
+    pts, views = [], []
+    for i, cam in enumerate(cameras):
+        frame = world.render(cam)
+        p = backproject(frame.depth_m, cam.intrinsics, cam.T_world_camera,
+                        frame.body_id == body)
+        pts.append(p)
+        views.append(np.full(len(p), i, np.int32))
+    points, view_index = voxel_downsample(np.concatenate(pts),
+                                          PerceptionOptions().voxel_size_m,
+                                          np.concatenate(views))
+    above = points[:, 2] - world.table.top_z_m >= TABLE_BAND_M
+    centres = np.stack([c.T_world_camera[:3, 3] for c in cameras])
+    points, normals, _, _ = object_surface(points[above], view_index[above], centres)
+    return points, normals
+
+
 def antipodal_candidates(hand: Any, points_m: np.ndarray, normals: np.ndarray,
                          table_z_m: float | None = None) -> tuple[Any, Any]:
     """Antipodal CGRs sampled on an object cloud and the mapper's candidates for ``hand``
@@ -77,9 +111,20 @@ def antipodal_candidates(hand: Any, points_m: np.ndarray, normals: np.ndarray,
                           table=table_z_m)
 
 
+CANDIDATE_CLOUDS = ("rendered", "mesh")
+
+
 def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
-              split: str = "train") -> list[dict[str, Any]]:
-    """All trials of one shard; a pure function of its arguments (reproducible)."""
+              split: str = "train", candidates_from: str = "rendered") -> list[dict[str, Any]]:
+    """All trials of one shard; a pure function of its arguments (reproducible).
+
+    ``candidates_from="rendered"`` plans the candidates on what the camera rig sees of the
+    object, as the product plans them on a perceived cloud, so the trials sample the grasps
+    the scorer has to judge in service (fingers reaching the unseen sides included);
+    ``"mesh"`` plans them on the complete ground-truth surface."""
+    if candidates_from not in CANDIDATE_CLOUDS:
+        raise ValueError(f"candidates_from '{candidates_from}': expected one of "
+                         f"{', '.join(CANDIDATE_CLOUDS)}")
     from services.hands.registry import load_hand
     from sim_harness.execution import GraspCommand, HandAsset
     from sim_harness.objects import objects_for_split
@@ -100,6 +145,8 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
         mesh, _ = world.object_mesh_world(body)
         pts, faces = mesh.sample(4000, return_index=True, seed=int(rng.integers(1 << 31)))
         nrm = mesh.face_normals[faces]
+        if candidates_from == "rendered":
+            pts, nrm = rendered_object_cloud(world, body)
         cg, mapped = antipodal_candidates(hand, pts, nrm, world.table.top_z_m)
         if mapped is None:
             return records
@@ -117,7 +164,8 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
                 float(cg.widths_m[mapped.cgr_index[k]]), float(mapped.depth_m[k]),
                 mapped.T_world_base[k].tolist(), mapped.q_full[k].tolist(),
                 mapped.q_preshape[k].tolist(), out.label, out.translation_m,
-                out.rotation_deg, float(cg.probabilities[mapped.cgr_index[k]]), int(k))))
+                out.rotation_deg, float(cg.probabilities[mapped.cgr_index[k]]), int(k),
+                candidates_from)))
     return records
 
 
@@ -212,7 +260,8 @@ def label_agreement(root: Path, jitters: list[tuple[float, float]], workers: int
 
 
 def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, workers: int,
-             address: str | None, seed: int = 0, split: str = "train") -> dict[str, Any]:
+             address: str | None, seed: int = 0, split: str = "train",
+             candidates_from: str = "rendered") -> dict[str, Any]:
     """Run the shards of ``trials`` trials per hand on Ray; returns throughput figures."""
     import ray
 
@@ -229,7 +278,7 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
             path = out_dir / hand / f"shard_{s:05d}.jsonl"
             if not path.exists():  # resumable: finished shards stay
                 todo.append((hand, s, path))
-    pending = {remote.remote(h, s, per_shard, seed, split): (h, s, path)
+    pending = {remote.remote(h, s, per_shard, seed, split, candidates_from): (h, s, path)
                for h, s, path in todo}
     t0, done_trials, positives = time.monotonic(), 0, 0
     while pending:

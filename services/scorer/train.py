@@ -32,7 +32,6 @@ from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 OBJECT_SPACING_M = 0.003
 OBJECT_SAMPLES_MAX = 16384
 OBJECT_CLOUD = "rendered"
-TABLE_BAND_M = 0.005  # perception takes points this close to the table top for table
 # What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
 HOI_CACHE_VERSION = (f"hoi/6 object-context grasp-frame random-subset delta_d={DELTA_D_M} "
                      f"spacing={OBJECT_SPACING_M} max_contacts=64 cloud={OBJECT_CLOUD}")
@@ -88,7 +87,12 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
 
     spec = ObjectSpec(kind, seed, object_split(kind, seed))
     if source == "rendered":
-        return _rendered_cloud(spec, position_m, orientation_xyzw)
+        from services.scorer.datagen import rendered_object_cloud
+        from sim_harness.world import World
+
+        with World() as world:
+            return rendered_object_cloud(world, world.add_object(spec, position_m,
+                                                                 orientation_xyzw))
     if source != "mesh":
         raise ValueError(f"object cloud source '{source}': expected 'rendered' or 'mesh'")
     T = np.eye(4)
@@ -98,31 +102,6 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
     n = int(np.clip(mesh.area / OBJECT_SPACING_M ** 2, 256, OBJECT_SAMPLES_MAX))
     pts, faces = mesh.sample(n, return_index=True, seed=0)
     return np.asarray(pts), np.asarray(mesh.face_normals[faces])
-
-
-def _rendered_cloud(spec: Any, position_m: tuple, orientation_xyzw: tuple,
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    from services.perception.fusion import object_surface, voxel_downsample
-    from sim_harness.cameras import RigSpec, backproject, make_rig
-    from sim_harness.world import World
-
-    with World() as world:
-        body = world.add_object(spec, position_m, orientation_xyzw)
-        cameras = make_rig(RigSpec(), world.table.top_z_m)
-        pts, views = [], []
-        for i, cam in enumerate(cameras):
-            frame = world.render(cam)
-            p = backproject(frame.depth_m, cam.intrinsics, cam.T_world_camera,
-                            frame.body_id == body)
-            pts.append(p)
-            views.append(np.full(len(p), i, np.int32))
-        top_z_m = world.table.top_z_m
-    points, view_index = voxel_downsample(np.concatenate(pts), OBJECT_SPACING_M,
-                                          np.concatenate(views))
-    above = points[:, 2] - top_z_m >= TABLE_BAND_M
-    centres = np.stack([c.T_world_camera[:3, 3] for c in cameras])
-    points, normals, _, _ = object_surface(points[above], view_index[above], centres)
-    return points, normals
 
 
 def _group_cloud(key: tuple) -> tuple[np.ndarray, np.ndarray]:

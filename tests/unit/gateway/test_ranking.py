@@ -11,6 +11,7 @@ import numpy as np
 
 from adavlg.codecs import to_ndarray
 from adavlg.v1 import scorer_pb2, types_pb2
+from services.gateway.compose import group_by_instance, instance_objects
 from services.gateway.orchestrator import Deadline, GraspPlanner
 
 
@@ -72,3 +73,46 @@ def test_scorer_type_prior_keeps_stable_grasps_first_and_weighs_them_by_type() -
     assert ranking == types_pb2.RANKING_SCORER_TYPE_PRIOR
     # stable: pose2 0.7*0.9=0.63, pose3 0.95*0.5=0.475, pose4 0.6*0.5=0.3; then pose1 (0.2)
     assert [g.grasp_type for g in grasps] == ["pose2", "pose3", "pose4", "pose1"]
+
+
+class _PerObjectScorer:
+    """beta = 0.1 x the instance id of the object it was asked about; remembers requests."""
+
+    def __init__(self) -> None:
+        self.requests: list[scorer_pb2.ScoreRequest] = []
+
+    async def Score(self, request: scorer_pb2.ScoreRequest, **_: object,
+                    ) -> scorer_pb2.ScoreResponse:
+        self.requests.append(request)
+        n = len(request.candidates)
+        return scorer_pb2.ScoreResponse(
+            stability=to_ndarray(np.full(n, 0.1 * request.object.instance_id, np.float32)),
+            contact_counts=to_ndarray(np.full(n, request.object.instance_id, np.int32)))
+
+
+def test_every_candidate_is_scored_against_its_own_instance_in_clutter() -> None:
+    points = np.array([[0, 0, 0], [0, 0, 0.01], [0.3, 0, 0], [0.3, 0, 0.01], [0, 0.3, 0]],
+                      np.float32)
+    normals = np.tile(np.array([[0, 0, 1.0]], np.float32), (5, 1))
+    ids = np.array([7, 7, 9, 9, 4])
+    objects = instance_objects(points, normals, ids, [7, 9])
+    scorer = _PerObjectScorer()
+    planner = GraspPlanner(SimpleNamespace(scorer=scorer))  # type: ignore[arg-type]
+    planner.scorer_ranking = "scorer"
+    grasps = [types_pb2.HandGrasp(hand="dh3", grasp_type=f"g{i}",
+                                  source=types_pb2.ContactGrasp(instance_id=inst))
+              for i, inst in enumerate((9, 7, 9, 0))]
+    whole = types_pb2.ObjectGeometry(instance_id=5)  # the interface's union of instances
+    _, ranked = asyncio.run(planner._rank("dh3", whole, grasps, Deadline(5.0), objects))
+    by_type = {g.grasp_type: (round(g.score, 2), g.contact_count) for g in ranked}
+    assert by_type == {"g0": (0.9, 9), "g1": (0.7, 7), "g2": (0.9, 9), "g3": (0.5, 5)}
+    seen = {r.object.instance_id: len(r.candidates) for r in scorer.requests}
+    assert seen == {9: 2, 7: 1, 5: 1}
+    # each instance's request carries only that instance's points
+    nine = next(r for r in scorer.requests if r.object.instance_id == 9)
+    assert list(nine.object.points_m.shape) == [2, 3]
+
+
+def test_candidates_on_unknown_instances_fall_back_to_the_interface_object() -> None:
+    groups = group_by_instance(np.array([3, 0, 5, 3, 8]), {3, 5})
+    assert {k: v.tolist() for k, v in groups.items()} == {0: [1, 4], 3: [0, 3], 5: [2]}

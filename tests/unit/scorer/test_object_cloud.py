@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.scorer.train import TABLE_BAND_M, object_cloud
+from services.scorer.datagen import TABLE_BAND_M
+from services.scorer.train import object_cloud
 from sim_harness.objects import ObjectSpec
 from sim_harness.world import World
 
