@@ -151,7 +151,15 @@ class DecisionModel(nn.Module):
             z = torch.cat([z, card, up], dim=1)
         if obj is not None:
             z = torch.cat([z, obj], dim=1)
-        return self.head(z)[:, 0]
+        logits = self.head(z)[:, 0]
+        # An empty HOI is no evidence that the hand touches the object at all: beta ~ 0. Left
+        # to the head, a model with object context extrapolates from the centroid alone and
+        # may call a hand 36 cm away stable. On validation this costs allegro / inspire
+        # 1.1 / 1.6 points: some grasps hold on sides no camera saw (2 % of the trials).
+        return torch.where(mask.any(dim=1), logits, torch.full_like(logits, EMPTY_HOI_LOGIT))
+
+
+EMPTY_HOI_LOGIT = -20.0  # beta = 2e-9
 
 
 class WeightsError(ValueError):

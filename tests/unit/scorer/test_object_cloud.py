@@ -43,3 +43,10 @@ def test_unknown_cloud_source_is_refused(resting_box):
     pos, quat, _ = resting_box
     with pytest.raises(ValueError, match="source"):
         object_cloud("box", 3, pos, quat, source="lidar")
+
+
+def test_gen_data_refuses_an_unknown_candidate_cloud():
+    from services.scorer.datagen import run_shard
+
+    with pytest.raises(ValueError, match="candidates_from"):
+        run_shard("parallel", 0, 1, 0, "train", candidates_from="lidar")
