@@ -155,3 +155,19 @@ def test_object_context_lets_the_model_use_where_the_object_sits() -> None:
     assert rows["toy"]["accuracy"] > 0.9
     with pytest.raises(ValueError, match="object_grasp"):
         predict(model, test.features, test.mask, test.up_grasp)
+
+
+def test_an_empty_hoi_scores_near_zero_whatever_the_object_context() -> None:
+    torch.manual_seed(0)
+    model = DecisionModel(ModelConfig(object_context=True)).eval()
+    with torch.no_grad():
+        torch.nn.init.constant_(model.head[-1].bias, 30.0)  # a head that calls everything stable
+        features = torch.randn(3, 8, 12) * 0.01
+        mask = torch.zeros(3, 8, dtype=torch.bool)
+        mask[0, :4] = True  # only the first candidate touches the object
+        logits = model(features, mask, torch.tensor([[0, 0, 1.0]] * 3),
+                       torch.tensor([[0.0, 0, 0.02, 0.03, 0.03, 0.03],
+                                     [0.0, 0, 0.02, 0.03, 0.03, 0.03],
+                                     [0.3, 0, 0.2, 0.03, 0.03, 0.03]]))
+    assert torch.sigmoid(logits[0]) > 0.5
+    assert (torch.sigmoid(logits[1:]) < 1e-6).all()
