@@ -77,7 +77,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   "command": " ".join(["adavlg", "bench", "scorer", *args.argv_tail]),
                   **run_scorer_bench(weights, Path(args.data), out.with_suffix(".png"))}
         write(result, out)
-        print(markdown(result))
+        print(markdown(result, out.with_suffix(".png").name))
         return 0
     if args.bench_name == "e2e":
         from services.bench_e2e import run_e2e_bench

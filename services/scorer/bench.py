@@ -202,9 +202,9 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
             "models": {k: {h: str(p) for h, p in v.items()} for k, v in kinds.items()}}
 
 
-def markdown(result: dict[str, Any]) -> str:
+def markdown(result: dict[str, Any], roc_png_name: str = "scorer.png") -> str:
     sp = result["speed"]
-    lines = ["![ROC curves on held-out objects](scorer.png)", "",
+    lines = [f"![ROC curves on held-out objects]({roc_png_name})", "",
              f"Weights `{result.get('weights', '')}`; `{result.get('command', '')}`; commit "
              f"`{result.get('commit', '')}`.", "",
              "beta > 0.5 for the learned models; each baseline's threshold is the most "
@@ -229,4 +229,4 @@ def markdown(result: dict[str, Any]) -> str:
 
 def write(result: dict[str, Any], out: Path) -> None:
     out.write_text(json.dumps(result, indent=2) + "\n")
-    out.with_suffix(".md").write_text(markdown(result))
+    out.with_suffix(".md").write_text(markdown(result, out.with_suffix(".png").name))
