@@ -231,15 +231,31 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
     import torch
 
     from services.scorer.model import ModelConfig
-    from services.scorer.train import cached_dataset, train_with_card
+    from services.scorer.train import (
+        cached_dataset,
+        concat_datasets,
+        foreign_objects,
+        load_records,
+        train_with_card,
+    )
 
     torch.set_num_threads(args.threads)
     try:  # a bad --suite fails before minutes of HOI extraction
         training_jobs(args.suite or "joint", [], [], Path(args.out))
     except ValueError as exc:
         raise SystemExit(f"--suite: {exc}") from exc
-    data = Path(args.data)
-    ds = cached_dataset(data)
+    roots = [Path(d) for d in args.data.split(",") if d]
+    if not roots:
+        raise SystemExit("--data: name at least one directory of training shards")
+    for root in roots:
+        foreign = foreign_objects(load_records(root))
+        if foreign:
+            kind, seed, split = foreign[0]
+            raise SystemExit(f"--data {root}: {len(foreign)} object(s) outside the training "
+                             f"split, e.g. {kind} {seed} ({split}); only training-split trials "
+                             "may train a model")
+    ds = concat_datasets([cached_dataset(root) for root in roots])
+    data = roots[0]
     evals = {split: cached_dataset(data.parent / split) for split in ("validation", "heldout")
              if (data.parent / split).is_dir()}
     present = sorted(set(ds.hands.tolist()))
@@ -248,7 +264,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
     for flag, named in (("--hands", hands), ("--extra-hands", extra)):
         missing = [h for h in named if h not in present]
         if missing:
-            raise SystemExit(f"{flag}: no training records of hand '{missing[0]}' in {data} "
+            raise SystemExit(f"{flag}: no training records of hand '{missing[0]}' in {args.data} "
                              f"(hands there: {', '.join(present)})")
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers,
                          object_context=args.object_context)
@@ -326,7 +342,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--out", default=None, help="default data/scorer/<split>")
     g.set_defaults(func=cmd_scorer)
     t = ss.add_parser("train", help="train the decision model on training-split trials")
-    t.add_argument("--data", default="data/scorer/train")
+    t.add_argument("--data", default="data/scorer/train",
+                   help="comma list of trial roots, e.g. data/scorer/train,"
+                        "data/scorer/train_rendered (training-split objects only)")
     t.add_argument("--hands", default=None,
                    help="train on these hands only (default: every hand in --data)")
     t.add_argument("--epochs", type=int, default=40)

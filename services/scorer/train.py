@@ -155,6 +155,24 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset
                       np.concatenate(ups), np.concatenate(objs))
 
 
+def concat_datasets(parts: list[HoiDataset]) -> HoiDataset:
+    """One dataset of several (e.g. several trial roots), field by field."""
+    from dataclasses import fields
+
+    return HoiDataset(*(np.concatenate([getattr(d, f.name) for d in parts])
+                        for f in fields(HoiDataset)))
+
+
+def foreign_objects(records: list[dict[str, Any]], split: str = "train") -> list[tuple]:
+    """(kind, seed, owning split) of every recorded object outside ``split``: held-out and
+    validation objects must never reach training."""
+    from sim_harness.splits import object_split
+
+    objects = {(r["object_kind"], int(r["object_seed"])) for r in records}
+    return sorted((k, s, object_split(k, s)) for k, s in objects
+                  if object_split(k, s) != split)
+
+
 def save_dataset(ds: HoiDataset, path: Path) -> None:
     """Written beside ``path`` and renamed over it: a reader (another training process) sees
     the old cache or the new one, never half a file."""

@@ -33,3 +33,25 @@ def test_an_extra_hand_trains_every_model_but_gets_none_of_its_own() -> None:
 def test_an_unknown_model_kind_is_refused_by_name() -> None:
     with pytest.raises(ValueError, match="'lohoo'"):
         training_jobs("joint,lohoo", ["a"], [], OUT)
+
+
+def test_training_roots_concatenate_and_refuse_objects_of_other_splits() -> None:
+    import numpy as np
+
+    from services.scorer.train import HoiDataset, concat_datasets, foreign_objects
+
+    def ds(n: int, hand: str) -> HoiDataset:
+        return HoiDataset(np.zeros((n, 4, 12), np.float32), np.ones((n, 4), bool),
+                          np.arange(n, dtype=np.float32), np.array([hand] * n),
+                          np.zeros(n, np.float32), np.zeros((n, 3), np.float32),
+                          np.zeros((n, 6), np.float32))
+
+    both = concat_datasets([ds(2, "dh3"), ds(3, "parallel")])
+    assert len(both) == 5 and both.hands.tolist() == ["dh3"] * 2 + ["parallel"] * 3
+    assert both.labels.tolist() == [0, 1, 0, 1, 2]
+    records = [{"object_kind": "mug", "object_seed": 5},
+               {"object_kind": "mug", "object_seed": 25_000},
+               {"object_kind": "random_urdf", "object_seed": 850}]
+    assert foreign_objects(records) == [("mug", 25_000, "heldout"),
+                                        ("random_urdf", 850, "validation")]
+    assert foreign_objects(records[:1]) == []
