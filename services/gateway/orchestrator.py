@@ -152,7 +152,7 @@ class GraspPlanner:
         if grasps:
             t0 = time.perf_counter()
             ranking, grasps = await self._rank(request.hand, interface.object, grasps, deadline,
-                                               objects or {})
+                                               objects)
             grasps = grasps[:wanted]
             stage_ms["scorer"] = (time.perf_counter() - t0) * 1000
         response = grasp_pb2.PlanGraspResponse(

@@ -142,11 +142,13 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
                                 (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)))
         world.settle()
         pose = world.pose(body)
-        mesh, _ = world.object_mesh_world(body)
-        pts, faces = mesh.sample(4000, return_index=True, seed=int(rng.integers(1 << 31)))
-        nrm = mesh.face_normals[faces]
+        mesh_seed = int(rng.integers(1 << 31))  # drawn either way: the rest of rng stays put
         if candidates_from == "rendered":
             pts, nrm = rendered_object_cloud(world, body)
+        else:
+            mesh, _ = world.object_mesh_world(body)
+            pts, faces = mesh.sample(4000, return_index=True, seed=mesh_seed)
+            nrm = mesh.face_normals[faces]
         cg, mapped = antipodal_candidates(hand, pts, nrm, world.table.top_z_m)
         if mapped is None:
             return records
