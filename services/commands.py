@@ -199,7 +199,7 @@ def cmd_scorer(args: argparse.Namespace) -> int:
     out = Path(args.out or f"data/scorer/{args.split}")
     stats = gen_data(out, hands, args.trials, args.per_shard, args.workers,
                      args.address, args.seed, split=args.split,
-                     candidates_from=args.candidates_from)
+                     candidates_from=args.candidates_from, scenes=args.scenes)
     print(json.dumps({"hands": hands, **stats}, indent=2))
     return 0
 
@@ -274,7 +274,8 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         card = train_with_card(ds, train_hands, path, config, args.epochs, args.lr, evals,
                                {"data": args.data, "command": " ".join(["adavlg", *sys.argv[1:]]),
                                 **run_provenance()}, args.coord_noise_m,
-                               args.contact_dropout, args.mirror_loho and kind == "loho")
+                               args.contact_dropout, args.mirror_loho and kind == "loho",
+                               args.occlusion)
         print(json.dumps({"weights": card["weights"], "hands": train_hands,
                           "eval": card["eval"]}, indent=2))
     return 0
@@ -333,6 +334,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--candidates-from", choices=("rendered", "mesh"), default="rendered",
                    help="plan the candidates on what the camera rig sees of the object (as "
                         "in service) or on its complete surface")
+    g.add_argument("--scenes", choices=("single", "clutter"), default="single",
+                   help="each shard's object alone on the table, or one object of a "
+                        "generated cluttered scene of the split (neighbours hide parts of it "
+                        "and stand in the hand's way)")
     g.add_argument("--workers", type=int, default=2, help="local Ray workers")
     g.add_argument("--address", default=None, help="Ray cluster address (default: local)")
     g.add_argument("--hands", default="parallel,dh3,allegro,inspire")
@@ -353,6 +358,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="training noise on contact coordinates (the paper: 5 mm)")
     t.add_argument("--contact-dropout", type=float, default=0.0,
                    help="drop up to this fraction of each training sample's contacts")
+    t.add_argument("--occlusion", type=float, default=0.0,
+                   help="cut this fraction of the training samples by a random plane, as a "
+                        "neighbour or the view hides one side of the object in clutter")
     t.add_argument("--mirror-loho", action="store_true",
                    help="leave-one-hand-out models: reflect training samples at random in "
                         "the grasp frame, to face a hand they never saw (the joint and "

@@ -75,7 +75,7 @@ def service_requests(root: Path, objects_per_hand: int = 6,
 
     per_hand: dict[str, int] = {}
     jobs = []
-    for (hand_name, kind, seed, pos, quat), _ in record_groups(load_records(root)).items():
+    for (hand_name, kind, seed, pos, quat, _), _ in record_groups(load_records(root)).items():
         if per_hand.get(hand_name, 0) >= objects_per_hand:
             continue
         hand = load_hand(hand_name)

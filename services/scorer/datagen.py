@@ -15,7 +15,7 @@ import json
 import sys
 import time
 import zlib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,11 @@ class TrialRecord:
     # the cloud the candidates were planned on: "rendered" (what the rig sees, as in a served
     # request) or "mesh" (the complete surface; every shard before the field existed)
     candidates_from: str = "mesh"
+    # the other objects of a cluttered scene (kind, seed, position_m, orientation_xyzw), which
+    # hide part of the target from the cameras and stand in the hand's way; empty: the object
+    # was alone on the table (every shard before the field existed)
+    neighbours: list[dict[str, Any]] = field(default_factory=list)
+    scene_level: str = ""  # the clutter level of that scene ("" when alone)
 
 
 def balanced_order(type_index: np.ndarray, n_types: int, limit: int,
@@ -73,32 +78,43 @@ def rendered_object_cloud(world: Any, body: int) -> tuple[np.ndarray, np.ndarray
     it, its pixels (picked by the renderer's segmentation: this is training data) are
     back-projected and fused as a request's views are (3 mm voxels, no points within
     TABLE_BAND_M of the table top, outliers removed, k-NN normals toward the seeing camera).
-    Points [N, 3] and unit normals [N, 3], world frame."""
+    Points [N, 3] and unit normals [N, 3], world frame. Whatever else is in ``world`` hides
+    part of it, as neighbours do in a cluttered scene."""
+    return rendered_clouds(world, [body])[0]
+
+
+def rendered_clouds(world: Any, bodies: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """`rendered_object_cloud` of each of ``bodies`` from one rendering of the rig."""
     from services.perception.core import PerceptionOptions
     from services.perception.fusion import object_surface, voxel_downsample
     from sim_harness.cameras import RigSpec, backproject, make_rig
 
     cameras = make_rig(RigSpec(), world.table.top_z_m)
-    pts, views = [], []
-    for i, cam in enumerate(cameras):
-        frame = world.render(cam)
-        p = backproject(frame.depth_m, cam.intrinsics, cam.T_world_camera,
-                        frame.body_id == body)
-        pts.append(p)
-        views.append(np.full(len(p), i, np.int32))
-    points, view_index = voxel_downsample(np.concatenate(pts),
-                                          PerceptionOptions().voxel_size_m,
-                                          np.concatenate(views))
-    above = points[:, 2] - world.table.top_z_m >= TABLE_BAND_M
+    frames = [world.render(cam) for cam in cameras]
     centres = np.stack([c.T_world_camera[:3, 3] for c in cameras])
-    points, normals, _, _ = object_surface(points[above], view_index[above], centres)
-    return points, normals
+    out = []
+    for body in bodies:
+        pts, views = [], []
+        for i, (cam, frame) in enumerate(zip(cameras, frames, strict=True)):
+            p = backproject(frame.depth_m, cam.intrinsics, cam.T_world_camera,
+                            frame.body_id == body)
+            pts.append(p)
+            views.append(np.full(len(p), i, np.int32))
+        points, view_index = voxel_downsample(np.concatenate(pts),
+                                              PerceptionOptions().voxel_size_m,
+                                              np.concatenate(views))
+        above = points[:, 2] - world.table.top_z_m >= TABLE_BAND_M
+        points, normals, _, _ = object_surface(points[above], view_index[above], centres)
+        out.append((points, normals))
+    return out
 
 
 def antipodal_candidates(hand: Any, points_m: np.ndarray, normals: np.ndarray,
-                         table_z_m: float | None = None) -> tuple[Any, Any]:
-    """Antipodal CGRs sampled on an object cloud and the mapper's candidates for ``hand``
-    (``(cgrs, None)`` when the cloud has no antipodal pair)."""
+                         table_z_m: float | None = None,
+                         scene_cloud_m: np.ndarray | None = None) -> tuple[Any, Any]:
+    """Antipodal CGRs sampled on an object cloud and the mapper's candidates for ``hand``,
+    collision-checked against ``scene_cloud_m`` (default: the object cloud) (``(cgrs, None)``
+    when the cloud has no antipodal pair)."""
     from services.mapper.core import CGRs, map_grasps
     from services.perception.cgr import sample_antipodal_cgrs
 
@@ -107,41 +123,54 @@ def antipodal_candidates(hand: Any, points_m: np.ndarray, normals: np.ndarray,
     if not len(cg):
         return cg, None
     return cg, map_grasps(CGRs(cg.contact_points_m, cg.approaches, cg.baselines, cg.widths_m,
-                               cg.probabilities), hand, scene_cloud_m=np.asarray(points_m),
+                               cg.probabilities), hand,
+                          scene_cloud_m=np.asarray(points_m if scene_cloud_m is None
+                                                   else scene_cloud_m),
                           table=table_z_m)
 
 
 CANDIDATE_CLOUDS = ("rendered", "mesh")
+SCENE_KINDS = ("single", "clutter")
+# Clutter levels of the "clutter" trials, as the clutter benchmark's (DexGraspNet 2.0 splits).
+CLUTTER_TRIAL_LEVELS = ("dense", "random", "loose")
 
 
 def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
-              split: str = "train", candidates_from: str = "rendered") -> list[dict[str, Any]]:
+              split: str = "train", candidates_from: str = "rendered",
+              scenes: str = "single") -> list[dict[str, Any]]:
     """All trials of one shard; a pure function of its arguments (reproducible).
 
     ``candidates_from="rendered"`` plans the candidates on what the camera rig sees of the
     object, as the product plans them on a perceived cloud, so the trials sample the grasps
     the scorer has to judge in service (fingers reaching the unseen sides included);
-    ``"mesh"`` plans them on the complete ground-truth surface."""
+    ``"mesh"`` plans them on the complete ground-truth surface. ``scenes="single"``: one
+    object dropped alone on the table; ``"clutter"``: a generated scene of the split at a
+    random clutter level, one of its objects the target, the others hiding part of it from
+    the cameras, in the mapper's collision cloud and in the hand's way during the trial."""
     if candidates_from not in CANDIDATE_CLOUDS:
         raise ValueError(f"candidates_from '{candidates_from}': expected one of "
                          f"{', '.join(CANDIDATE_CLOUDS)}")
+    if scenes not in SCENE_KINDS:
+        raise ValueError(f"scenes '{scenes}': expected one of {', '.join(SCENE_KINDS)}")
+    if scenes == "clutter" and candidates_from != "rendered":
+        raise ValueError("clutter trials plan on the rendered cloud (candidates_from='rendered')")
     from services.hands.registry import load_hand
-    from sim_harness.execution import GraspCommand, HandAsset
+    from sim_harness.execution import HandAsset
     from sim_harness.objects import objects_for_split
-    from sim_harness.trials import perturbation_trial
     from sim_harness.world import World
 
-    rng = np.random.default_rng([seed, shard, zlib.crc32(split.encode())])
-    spec = objects_for_split(split, rng, 1)[0]  # the generator refuses other splits' objects
+    rng = np.random.default_rng([seed, shard, zlib.crc32(split.encode())]
+                                + ([zlib.crc32(b"clutter")] if scenes == "clutter" else []))
     hand = load_hand(hand_name)
     asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
-    records: list[dict[str, Any]] = []
+    if scenes == "clutter":
+        return _clutter_shard(hand, asset, per_shard, rng, split)
+    spec = objects_for_split(split, rng, 1)[0]  # the generator refuses other splits' objects
     with World(seed=int(rng.integers(1 << 31))) as world:
         yaw = rng.uniform(0, 2 * np.pi)
         body = world.add_object(spec, (0.0, 0.0, 0.15),
                                 (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)))
         world.settle()
-        pose = world.pose(body)
         mesh_seed = int(rng.integers(1 << 31))  # drawn either way: the rest of rng stays put
         if candidates_from == "rendered":
             pts, nrm = rendered_object_cloud(world, body)
@@ -149,25 +178,72 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
             mesh, _ = world.object_mesh_world(body)
             pts, faces = mesh.sample(4000, return_index=True, seed=mesh_seed)
             nrm = mesh.face_normals[faces]
-        cg, mapped = antipodal_candidates(hand, pts, nrm, world.table.top_z_m)
-        if mapped is None:
-            return records
-        for k in balanced_order(mapped.grasp_type_index, len(hand.grasp_type_names), per_shard,
-                                rng):
-            world.set_pose(body, pose.position_m, pose.orientation_xyzw)
-            command = GraspCommand(mapped.grasp_type_names[mapped.grasp_type_index[k]],
-                                   hand.joint_names, mapped.q_full[k], mapped.q_preshape[k],
-                                   mapped.T_world_base[k], mapped.T_world_pregrasp[k])
-            out = perturbation_trial(world.client_id, asset, command, body,
-                                     [world.table_id, world.plane_id])
-            records.append(asdict(TrialRecord(
-                hand_name, spec.kind, spec.seed, list(map(float, pose.position_m)),
-                list(map(float, pose.orientation_xyzw)), command.grasp_type,
-                float(cg.widths_m[mapped.cgr_index[k]]), float(mapped.depth_m[k]),
-                mapped.T_world_base[k].tolist(), mapped.q_full[k].tolist(),
-                mapped.q_preshape[k].tolist(), out.label, out.translation_m,
-                out.rotation_deg, float(cg.probabilities[mapped.cgr_index[k]]), int(k),
-                candidates_from)))
+        return _run_trials(world, hand, asset, body, pts, nrm, None, per_shard, rng,
+                           candidates_from, "")
+
+
+def _clutter_shard(hand: Any, asset: Any, per_shard: int, rng: np.random.Generator,
+                   split: str) -> list[dict[str, Any]]:
+    from sim_harness.scenes import SceneGenerator
+    from sim_harness.splits import HELDOUT_SCENE_SEED_MIN
+
+    level = str(rng.choice(CLUTTER_TRIAL_LEVELS))
+    # held-out scene seeds (>= 1,000,000) are never drawn; the scene generator checks too
+    scene_seed = int(rng.integers(HELDOUT_SCENE_SEED_MIN))
+    try:
+        _, world = SceneGenerator(split).build(level, scene_seed)
+    except RuntimeError:  # too many objects rolled off the table: no scene, no trials
+        return []
+    with world:
+        bodies = list(world.object_ids)
+        target = bodies[int(rng.integers(len(bodies)))]
+        clouds = rendered_clouds(world, bodies)
+        pts, nrm = clouds[bodies.index(target)]
+        scene_cloud = np.concatenate([c[0] for c in clouds])
+        return _run_trials(world, hand, asset, target, pts, nrm, scene_cloud, per_shard, rng,
+                           "rendered", level)
+
+
+def _run_trials(world: Any, hand: Any, asset: Any, body: int, pts: np.ndarray,
+                nrm: np.ndarray, scene_cloud: np.ndarray | None, per_shard: int,
+                rng: np.random.Generator, candidates_from: str,
+                level: str) -> list[dict[str, Any]]:
+    """Candidates planned on (pts, nrm) of ``body``; up to ``per_shard`` of them, balanced
+    across types, run the perturbation protocol, every object back at its settled pose
+    before each trial."""
+    from sim_harness.execution import GraspCommand
+    from sim_harness.trials import perturbation_trial
+
+    records: list[dict[str, Any]] = []
+    if len(pts) < 8:
+        return records
+    poses = world.poses()
+    others = [b for b in world.object_ids if b != body]
+    neighbours = [{"kind": world.objects[b].spec.kind, "seed": int(world.objects[b].spec.seed),
+                   "position_m": list(map(float, poses[b].position_m)),
+                   "orientation_xyzw": list(map(float, poses[b].orientation_xyzw))}
+                  for b in others]
+    spec, pose = world.objects[body].spec, poses[body]
+    cg, mapped = antipodal_candidates(hand, pts, nrm, world.table.top_z_m, scene_cloud)
+    if mapped is None:
+        return records
+    for k in balanced_order(mapped.grasp_type_index, len(hand.grasp_type_names), per_shard,
+                            rng):
+        for b, ps in poses.items():
+            world.set_pose(b, ps.position_m, ps.orientation_xyzw)
+        command = GraspCommand(mapped.grasp_type_names[mapped.grasp_type_index[k]],
+                               hand.joint_names, mapped.q_full[k], mapped.q_preshape[k],
+                               mapped.T_world_base[k], mapped.T_world_pregrasp[k])
+        out = perturbation_trial(world.client_id, asset, command, body,
+                                 [world.table_id, world.plane_id, *others])
+        records.append(asdict(TrialRecord(
+            hand.name, spec.kind, spec.seed, list(map(float, pose.position_m)),
+            list(map(float, pose.orientation_xyzw)), command.grasp_type,
+            float(cg.widths_m[mapped.cgr_index[k]]), float(mapped.depth_m[k]),
+            mapped.T_world_base[k].tolist(), mapped.q_full[k].tolist(),
+            mapped.q_preshape[k].tolist(), out.label, out.translation_m,
+            out.rotation_deg, float(cg.probabilities[mapped.cgr_index[k]]), int(k),
+            candidates_from, neighbours, level)))
     return records
 
 
@@ -263,7 +339,7 @@ def label_agreement(root: Path, jitters: list[tuple[float, float]], workers: int
 
 def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, workers: int,
              address: str | None, seed: int = 0, split: str = "train",
-             candidates_from: str = "rendered") -> dict[str, Any]:
+             candidates_from: str = "rendered", scenes: str = "single") -> dict[str, Any]:
     """Run the shards of ``trials`` trials per hand on Ray; returns throughput figures."""
     import ray
 
@@ -280,7 +356,7 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
             path = out_dir / hand / f"shard_{s:05d}.jsonl"
             if not path.exists():  # resumable: finished shards stay
                 todo.append((hand, s, path))
-    pending = {remote.remote(h, s, per_shard, seed, split, candidates_from): (h, s, path)
+    pending = {remote.remote(h, s, per_shard, seed, split, candidates_from, scenes): (h, s, path)
                for h, s, path in todo}
     t0, done_trials, positives = time.monotonic(), 0, 0
     while pending:

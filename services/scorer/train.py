@@ -66,20 +66,24 @@ def record_groups(records: list[dict[str, Any]]) -> dict[tuple, list[int]]:
     groups: dict[tuple, list[int]] = defaultdict(list)
     for i, r in enumerate(records):
         key = (r["hand"], r["object_kind"], r["object_seed"], tuple(r["object_position_m"]),
-               tuple(r["object_orientation_xyzw"]))
+               tuple(r["object_orientation_xyzw"]),
+               json.dumps(r.get("neighbours", []), sort_keys=True))
         groups[key].append(i)
     return groups
 
 
 def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tuple,
-                 source: str = OBJECT_CLOUD) -> tuple[np.ndarray, np.ndarray]:
+                 source: str = OBJECT_CLOUD, neighbours: list[dict[str, Any]] | None = None,
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Points [N, 3] and unit normals [N, 3] of a recorded object at its pose, world frame.
 
     ``rendered``: the object alone on the table as the default camera rig sees it, fused the
     way perception fuses a request's views (back-projected object pixels, 3 mm voxels, no
     points within TABLE_BAND_M of the table top, outliers removed, k-NN normals toward the
     seeing camera); the pixels are picked by the renderer's segmentation (ground truth is
-    fine here: this is training/evaluation data). ``mesh``: the complete surface sampled,
+    fine here: this is training/evaluation data). ``neighbours`` (a clutter trial's other
+    objects, as `TrialRecord.neighbours`) stand at their poses and hide what they hide.
+    ``mesh``: the complete surface sampled,
     one point per OBJECT_SPACING_M squared of area, with face normals."""
     from adavlg.codecs import quat_xyzw_to_matrix
     from sim_harness.objects import ObjectSpec, build_asset
@@ -91,8 +95,14 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
         from sim_harness.world import World
 
         with World() as world:
-            return rendered_object_cloud(world, world.add_object(spec, position_m,
-                                                                 orientation_xyzw))
+            body = world.add_object(spec, position_m, orientation_xyzw)
+            for nb in neighbours or []:
+                world.add_object(ObjectSpec(nb["kind"], nb["seed"],
+                                            object_split(nb["kind"], nb["seed"])),
+                                 nb["position_m"], nb["orientation_xyzw"])
+            return rendered_object_cloud(world, body)
+    if neighbours:
+        raise ValueError("a clutter trial's object cloud is rendered (source='rendered')")
     if source != "mesh":
         raise ValueError(f"object cloud source '{source}': expected 'rendered' or 'mesh'")
     T = np.eye(4)
@@ -105,8 +115,8 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
 
 
 def _group_cloud(key: tuple) -> tuple[np.ndarray, np.ndarray]:
-    _, kind, seed, pos, quat = key
-    return object_cloud(kind, seed, pos, quat)
+    _, kind, seed, pos, quat, neighbours = key
+    return object_cloud(kind, seed, pos, quat, neighbours=json.loads(neighbours))
 
 
 def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset:
@@ -169,6 +179,7 @@ def foreign_objects(records: list[dict[str, Any]], split: str = "train") -> list
     from sim_harness.splits import object_split
 
     objects = {(r["object_kind"], int(r["object_seed"])) for r in records}
+    objects |= {(nb["kind"], int(nb["seed"])) for r in records for nb in r.get("neighbours", [])}
     return sorted((k, s, object_split(k, s)) for k, s in objects
                   if object_split(k, s) != split)
 
@@ -220,6 +231,36 @@ def reflect(features: torch.Tensor, up_grasp: torch.Tensor, object_grasp: torch.
     return features * s[:, None], up_grasp * u, object_grasp * o
 
 
+def occlude(features: torch.Tensor, mask: torch.Tensor, object_grasp: torch.Tensor,
+            gen: torch.Generator, probability: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """A neighbour or the view hides one side of the object: with ``probability`` a sample
+    loses every contact beyond a random plane (normal d, at a = -0.5..2 standard deviations
+    of the cloud along d from its centroid), and its object context moves as a cloud cut by
+    that plane would. Random contact dropout thins a cloud evenly; a cluttered scene's segment
+    is cut. The context follows the truncated-normal moments along d: the centroid moves by
+    -lambda * Sigma d / sigma_d and the variance along d shrinks by kappa, with
+    lambda = phi(a) / Phi(a), kappa = 1 - a lambda - lambda^2 (diagonal Sigma from the RMS
+    extent). A sample that would lose every contact is left whole (the label is of a grasp
+    that touches)."""
+    n = len(features)
+    d = F.normalize(torch.randn(n, 3, generator=gen), dim=1)
+    a = torch.rand(n, generator=gen) * 2.5 - 0.5
+    centre, var = object_grasp[:, :3], object_grasp[:, 3:].clamp(min=1e-6) ** 2
+    sd = (var * d ** 2).sum(dim=1).sqrt()  # the cloud's spread along d (m)
+    normal = torch.distributions.Normal(0.0, 1.0)
+    lam = normal.log_prob(a).exp() / normal.cdf(a).clamp(min=1e-6)
+    kappa = (1 - a * lam - lam ** 2).clamp(min=0.05, max=1.0)
+    along = ((features[..., :3] - centre[:, None]) * d[:, None]).sum(dim=2)
+    keep = mask & (along <= (a * sd)[:, None])
+    cut = (torch.rand(n, generator=gen) < probability) & keep.any(dim=1)
+    sigma_d = var * d  # Sigma d, diagonal Sigma
+    new_centre = centre - (lam / sd)[:, None] * sigma_d
+    new_var = (var - ((1 - kappa) / sd ** 2)[:, None] * sigma_d ** 2).clamp(min=1e-8)
+    new_obj = torch.cat([new_centre, new_var.sqrt()], dim=1)
+    return (torch.where(cut[:, None], keep, mask),
+            torch.where(cut[:, None], new_obj, object_grasp))
+
+
 def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
     """Per-sample loss weights: every hand weighs the same (the hands have different amounts
     of data) and within each hand positives and negatives weigh the same (the data has
@@ -235,10 +276,12 @@ def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
 def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 1e-3,
                 weight_decay: float = 0.05, seed: int = 0,
                 config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
-                contact_dropout: float = 0.0, mirror: bool = False) -> DecisionModel:
+                contact_dropout: float = 0.0, mirror: bool = False,
+                occlusion: float = 0.0) -> DecisionModel:
     """``contact_dropout``: each training sample loses a random fraction (uniform in [0, this])
     of its contacts, as a partial or noisy object cloud would lose them. ``mirror``: each
-    sample is reflected at random in the grasp frame's yz and/or xz plane (see `reflect`)."""
+    sample is reflected at random in the grasp frame's yz and/or xz plane (see `reflect`).
+    ``occlusion``: the probability that a sample is cut by a random plane (see `occlude`)."""
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     model = DecisionModel(config)
@@ -263,6 +306,8 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
                 rate = torch.rand(len(b), 1, generator=gen) * contact_dropout
                 m = m & (torch.rand(m.shape, generator=gen) >= rate)
             x, u, o = X[b], U[b], OBJ[b]
+            if occlusion > 0:
+                m, o = occlude(x, m, o, gen, occlusion)
             if mirror:
                 x, u, o = reflect(x, u, o, gen)
             # a perceived cloud is partial: its centroid and extent are off by some mm
@@ -367,7 +412,8 @@ def cached_dataset(root: Path) -> HoiDataset:
 def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelConfig,
                     epochs: int, lr: float, evals: dict[str, HoiDataset],
                     provenance: dict[str, Any], coord_sigma_m: float = 0.005,
-                    contact_dropout: float = 0.0, mirror: bool = False) -> dict[str, Any]:
+                    contact_dropout: float = 0.0, mirror: bool = False,
+                    occlusion: float = 0.0) -> dict[str, Any]:
     """Train on ``hands`` of ``ds``, save the weights and a model card beside them: data per
     hand, configuration, and accuracy per hand on the training fit and on each evaluation
     split (reported only: nothing is chosen on them here)."""
@@ -379,7 +425,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
     t0 = time.monotonic()
     model = train_model(train, epochs=epochs, lr=lr, config=config,
                         coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout,
-                        mirror=mirror)
+                        mirror=mirror, occlusion=occlusion)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     scored = {"train_fit": train, **evals}
@@ -397,6 +443,8 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                                      if contact_dropout > 0 else "")
                         + ("; random reflections in the grasp frame's x and y" if mirror
                            else "")
+                        + (f"; {occlusion:.0%} of the samples cut by a random plane (contacts "
+                           "beyond it dropped, object context moved)" if occlusion > 0 else "")
                         + (f"; {OBJECT_SIGMA_M * 1000:g} mm on the object centroid and extent"
                            if config.object_context else ""),
         **provenance,

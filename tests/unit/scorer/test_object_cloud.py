@@ -50,3 +50,30 @@ def test_gen_data_refuses_an_unknown_candidate_cloud():
 
     with pytest.raises(ValueError, match="candidates_from"):
         run_shard("parallel", 0, 1, 0, "train", candidates_from="lidar")
+
+
+def test_a_neighbour_hides_part_of_the_rendered_cloud(resting_box):
+    """Clutter trials: the target's cloud is what the rig sees past its neighbours."""
+    pos, quat, _ = resting_box
+    alone, _ = object_cloud("box", 3, pos, quat)
+    # a box of the same kind standing right beside it, between it and some cameras
+    beside = [{"kind": "box", "seed": 4, "position_m": [pos[0] + 0.08, pos[1], pos[2]],
+               "orientation_xyzw": list(quat)}]
+    hidden, _ = object_cloud("box", 3, pos, quat, neighbours=beside)
+    assert 100 < len(hidden) < 0.95 * len(alone)
+    # what is hidden is on the side facing the neighbour (+x); the far side is all there
+    near = (hidden[:, 0] > pos[0]).sum(), (alone[:, 0] > pos[0]).sum()
+    far = (hidden[:, 0] < pos[0]).sum(), (alone[:, 0] < pos[0]).sum()
+    assert near[0] < 0.9 * near[1]
+    assert far[0] > 0.97 * far[1]
+    with pytest.raises(ValueError, match="rendered"):
+        object_cloud("box", 3, pos, quat, source="mesh", neighbours=beside)
+
+
+def test_gen_data_refuses_an_unknown_scene_kind_and_clutter_on_the_mesh():
+    from services.scorer.datagen import run_shard
+
+    with pytest.raises(ValueError, match="scenes"):
+        run_shard("parallel", 0, 1, 0, "train", scenes="kitchen")
+    with pytest.raises(ValueError, match="rendered"):
+        run_shard("parallel", 0, 1, 0, "train", candidates_from="mesh", scenes="clutter")

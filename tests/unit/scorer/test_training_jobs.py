@@ -55,3 +55,7 @@ def test_training_roots_concatenate_and_refuse_objects_of_other_splits() -> None
     assert foreign_objects(records) == [("mug", 25_000, "heldout"),
                                         ("random_urdf", 850, "validation")]
     assert foreign_objects(records[:1]) == []
+    # a clutter trial's neighbours are objects too: a held-out one must not reach training
+    clutter = [{"object_kind": "mug", "object_seed": 5,
+                "neighbours": [{"kind": "bowl", "seed": 30_000}]}]
+    assert foreign_objects(clutter) == [("bowl", 30_000, "heldout")]
