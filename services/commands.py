@@ -225,6 +225,23 @@ def training_jobs(suite: str, hands: list[str], extra: list[str], out: Path,
     return jobs
 
 
+def training_roots(spec: str) -> list[tuple[Path, int]]:
+    """``--data`` of `scorer train`: a comma list of trial roots, each optionally ``*K`` to
+    count its trials K times (e.g. the few clutter-scene trials beside many single-object
+    ones) -> [(root, K)]."""
+    out = []
+    for item in (s.strip() for s in spec.split(",")):
+        if not item:
+            continue
+        root, star, times = item.partition("*")
+        if star and not (times.isdigit() and int(times) >= 1):
+            raise ValueError(f"'{item}': the repeat count after '*' must be a whole number ≥ 1")
+        out.append((Path(root), int(times or 1)))
+    if not out:
+        raise ValueError("name at least one directory of training shards")
+    return out
+
+
 def cmd_scorer_train(args: argparse.Namespace) -> int:
     """HOI from training records -> decision model weights + model card (or the whole suite:
     joint, single-hand and leave-one-hand-out models, for `bench scorer`)."""
@@ -244,9 +261,11 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         training_jobs(args.suite or "joint", [], [], Path(args.out))
     except ValueError as exc:
         raise SystemExit(f"--suite: {exc}") from exc
-    roots = [Path(d) for d in args.data.split(",") if d]
-    if not roots:
-        raise SystemExit("--data: name at least one directory of training shards")
+    try:
+        weighted = training_roots(args.data)
+    except ValueError as exc:
+        raise SystemExit(f"--data: {exc}") from exc
+    roots = [root for root, _ in weighted]
     for root in roots:
         foreign = foreign_objects(load_records(root))
         if foreign:
@@ -254,7 +273,8 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
             raise SystemExit(f"--data {root}: {len(foreign)} object(s) outside the training "
                              f"split, e.g. {kind} {seed} ({split}); only training-split trials "
                              "may train a model")
-    ds = concat_datasets([cached_dataset(root) for root in roots])
+    ds = concat_datasets([part for root, times in weighted
+                          for part in [cached_dataset(root)] * times])
     data = roots[0]
     evals = {split: cached_dataset(data.parent / split) for split in ("validation", "heldout")
              if (data.parent / split).is_dir()}
@@ -349,7 +369,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t = ss.add_parser("train", help="train the decision model on training-split trials")
     t.add_argument("--data", default="data/scorer/train",
                    help="comma list of trial roots, e.g. data/scorer/train,"
-                        "data/scorer/train_rendered (training-split objects only)")
+                        "data/scorer/train_rendered (training-split objects only); root*K "
+                        "counts that root's trials K times")
     t.add_argument("--hands", default=None,
                    help="train on these hands only (default: every hand in --data)")
     t.add_argument("--epochs", type=int, default=40)

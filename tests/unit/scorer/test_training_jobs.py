@@ -59,3 +59,17 @@ def test_training_roots_concatenate_and_refuse_objects_of_other_splits() -> None
     clutter = [{"object_kind": "mug", "object_seed": 5,
                 "neighbours": [{"kind": "bowl", "seed": 30_000}]}]
     assert foreign_objects(clutter) == [("bowl", 30_000, "heldout")]
+
+
+def test_training_roots_take_repeat_counts_and_refuse_bad_ones() -> None:
+    from pathlib import Path
+
+    import pytest
+
+    from services.commands import training_roots
+
+    assert training_roots("data/scorer/train, data/scorer/train_clutter*4") == [
+        (Path("data/scorer/train"), 1), (Path("data/scorer/train_clutter"), 4)]
+    for bad in ("a*0", "a*x", "a*", " , "):
+        with pytest.raises(ValueError):
+            training_roots(bad)
