@@ -67,3 +67,22 @@ def test_replay_gives_a_label_per_trial_and_a_hand_moved_off_the_object_fails() 
     again = replay_object(recs)
     assert len(again) == len(recs) and set(again) <= {0, 1}
     assert replay_object(recs, jitter_m=0.15) == [0] * len(recs)  # closes on air
+
+
+def test_clutter_trials_record_their_neighbours_and_reproduce() -> None:
+    """A clutter shard's target stands among other training objects; each record keeps them,
+    so the HOI can re-render what the cameras saw, and the shard is a pure function."""
+    from services.scorer.datagen import CLUTTER_TRIAL_LEVELS, run_shard
+    from sim_harness.splits import object_split
+
+    recs = run_shard("parallel", 0, 2, 0, "train", scenes="clutter")
+    assert recs, "no candidate in the clutter shard"
+    assert {r["scene_level"] for r in recs} <= set(CLUTTER_TRIAL_LEVELS)
+    neighbours = recs[0]["neighbours"]
+    assert neighbours and all(r["neighbours"] == neighbours for r in recs)
+    assert {object_split(n["kind"], n["seed"]) for n in neighbours} == {"train"}
+    # the target is not its own neighbour
+    assert recs[0]["object_position_m"] not in [n["position_m"] for n in neighbours]
+    again = run_shard("parallel", 0, 2, 0, "train", scenes="clutter")
+    assert [(r["label"], r["T_world_base"]) for r in again] == \
+        [(r["label"], r["T_world_base"]) for r in recs]
