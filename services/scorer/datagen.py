@@ -109,6 +109,40 @@ def rendered_clouds(world: Any, bodies: list[int]) -> list[tuple[np.ndarray, np.
     return out
 
 
+def perceived_segment(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
+    """The instance perception makes of ``body`` among its neighbours, as a served request
+    sees it: the default rig's views go through the product's `perceive` (fusion, table
+    removal, Euclidean instances), and the instance holding most of the body's own rendered
+    points is taken (the renderer's segmentation only says which instance is the target:
+    training data). Touching objects can merge into one instance and one object can split
+    in two; the ground-truth segment never shows either, and the object context a scorer
+    reads moves with them (validation scenes: 10 % of instances hold < 46 % of one object's
+    points, 10 % are off by > 6 cm in centroid). Points [N, 3] and normals [N, 3], world frame;
+    empty when no instance covers the body."""
+    from scipy.spatial import cKDTree
+
+    from services.perception.core import PerceptionOptions, perceive
+    from services.perception.views import decode_views
+    from sim_harness.cameras import RigSpec, make_rig
+    from sim_harness.loop import views_from_frames
+
+    frames = [world.render(cam) for cam in make_rig(RigSpec(), world.table.top_z_m)]
+    scene = perceive(decode_views(views_from_frames(frames)), None,
+                     PerceptionOptions(compute_descriptors=False))
+    own, _ = rendered_clouds(world, [body])[0]
+    pts = scene.cloud.points_m
+    ids = scene.instance_ids
+    empty = np.zeros((0, 3), np.float32)
+    if not len(own) or not (ids > 0).any():
+        return empty, empty
+    near = cKDTree(own).query(pts, distance_upper_bound=PerceptionOptions().voxel_size_m)[0]
+    hits = np.bincount(ids[np.isfinite(near) & (ids > 0)], minlength=int(ids.max()) + 1)
+    if hits.max() == 0:
+        return empty, empty
+    on = ids == int(hits.argmax())
+    return np.asarray(pts[on]), np.asarray(scene.cloud.normals[on])
+
+
 def antipodal_candidates(hand: Any, points_m: np.ndarray, normals: np.ndarray,
                          table_z_m: float | None = None,
                          scene_cloud_m: np.ndarray | None = None) -> tuple[Any, Any]:

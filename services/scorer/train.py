@@ -32,9 +32,13 @@ from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 OBJECT_SPACING_M = 0.003
 OBJECT_SAMPLES_MAX = 16384
 OBJECT_CLOUD = "rendered"
+# A clutter trial's object cloud: the instance perception makes of it ("perceived", as served)
+# or its ground-truth rendered pixels ("rendered").
+CLUTTER_SEGMENT = "perceived"
 # What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
 HOI_CACHE_VERSION = (f"hoi/6 object-context grasp-frame random-subset delta_d={DELTA_D_M} "
-                     f"spacing={OBJECT_SPACING_M} max_contacts=64 cloud={OBJECT_CLOUD}")
+                     f"spacing={OBJECT_SPACING_M} max_contacts=64 cloud={OBJECT_CLOUD} "
+                     f"clutter-segment={CLUTTER_SEGMENT}")
 
 
 @dataclass
@@ -74,7 +78,7 @@ def record_groups(records: list[dict[str, Any]]) -> dict[tuple, list[int]]:
 
 def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tuple,
                  source: str = OBJECT_CLOUD, neighbours: list[dict[str, Any]] | None = None,
-                 ) -> tuple[np.ndarray, np.ndarray]:
+                 segment: str = CLUTTER_SEGMENT) -> tuple[np.ndarray, np.ndarray]:
     """Points [N, 3] and unit normals [N, 3] of a recorded object at its pose, world frame.
 
     ``rendered``: the object alone on the table as the default camera rig sees it, fused the
@@ -82,7 +86,9 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
     points within TABLE_BAND_M of the table top, outliers removed, k-NN normals toward the
     seeing camera); the pixels are picked by the renderer's segmentation (ground truth is
     fine here: this is training/evaluation data). ``neighbours`` (a clutter trial's other
-    objects, as `TrialRecord.neighbours`) stand at their poses and hide what they hide.
+    objects, as `TrialRecord.neighbours`) stand at their poses and hide what they hide; with
+    ``segment="perceived"`` the cloud is the instance perception makes of the object among
+    them (`datagen.perceived_segment`: merged with a neighbour, or split, as served).
     ``mesh``: the complete surface sampled,
     one point per OBJECT_SPACING_M squared of area, with face normals."""
     from adavlg.codecs import quat_xyzw_to_matrix
@@ -91,7 +97,7 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
 
     spec = ObjectSpec(kind, seed, object_split(kind, seed))
     if source == "rendered":
-        from services.scorer.datagen import rendered_object_cloud
+        from services.scorer.datagen import perceived_segment, rendered_object_cloud
         from sim_harness.world import World
 
         with World() as world:
@@ -100,6 +106,11 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
                 world.add_object(ObjectSpec(nb["kind"], nb["seed"],
                                             object_split(nb["kind"], nb["seed"])),
                                  nb["position_m"], nb["orientation_xyzw"])
+            if neighbours and segment == "perceived":
+                return perceived_segment(world, body)
+            if segment not in ("perceived", "rendered"):
+                raise ValueError(f"clutter segment '{segment}': expected 'perceived' or "
+                                 "'rendered'")
             return rendered_object_cloud(world, body)
     if neighbours:
         raise ValueError("a clutter trial's object cloud is rendered (source='rendered')")
@@ -115,7 +126,7 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
 
 
 def _group_cloud(key: tuple) -> tuple[np.ndarray, np.ndarray]:
-    _, kind, seed, pos, quat, neighbours = key
+    kind, seed, pos, quat, neighbours = key
     return object_cloud(kind, seed, pos, quat, neighbours=json.loads(neighbours))
 
 
@@ -127,15 +138,19 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset
     from services.hands.registry import load_hand
 
     groups = record_groups(records)
-    clouds: list[tuple[np.ndarray, np.ndarray]] = []
+    # every hand's shard s saw the same object (or scene): one cloud serves them all
+    scenes = list(dict.fromkeys(key[1:] for key in groups))
+    made: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
     with ProcessPoolExecutor(max(1, workers)) as pool:
-        for i, cloud in enumerate(pool.map(_group_cloud, groups, chunksize=8)):
-            clouds.append(cloud)
-            if (i + 1) % 100 == 0 or i + 1 == len(groups):
-                print(f"\r  object clouds {i + 1}/{len(groups)}", end="", file=sys.stderr,
+        for i, (key, cloud) in enumerate(zip(scenes, pool.map(_group_cloud, scenes,
+                                                              chunksize=8), strict=True)):
+            made[key] = cloud
+            if (i + 1) % 100 == 0 or i + 1 == len(scenes):
+                print(f"\r  object clouds {i + 1}/{len(scenes)}", end="", file=sys.stderr,
                       flush=True)
     if groups:
         print(file=sys.stderr)
+    clouds = [made[key[1:]] for key in groups]
     feats, masks, ups, objs = [], [], [], []
     order: list[int] = []
     for ((hand_name, *_), idx), (pts, nrm) in zip(groups.items(), clouds, strict=True):
