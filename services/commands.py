@@ -312,6 +312,18 @@ def cmd_scorer_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_scorer_relabel(args: argparse.Namespace) -> int:
+    from services.scorer.datagen import relabel
+
+    src, dst = Path(args.data), Path(args.out)
+    if src.resolve() == dst.resolve():
+        raise SystemExit("--out: write the relabelled trials to a new root, not over --data")
+    if not list(src.glob("*/shard_*.jsonl")):
+        raise SystemExit(f"--data {src}: no <hand>/shard_*.jsonl trial shards there")
+    print(json.dumps(relabel(src, dst, args.workers), indent=2))
+    return 0
+
+
 def cmd_scorer_replay(args: argparse.Namespace) -> int:
     """Label repeatability: the ceiling on any scorer's accuracy against these labels."""
     from services.scorer.datagen import label_agreement
@@ -407,6 +419,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--weights", default=DEFAULT_WEIGHTS)
     e.add_argument("--data", default="data/scorer/validation")
     e.set_defaults(func=cmd_scorer_eval)
+    rl = ss.add_parser("relabel", help="run every recorded trial of a root again with the "
+                                       "current labelling protocol into a new root "
+                                       "(resumable)")
+    rl.add_argument("--data", required=True, help="root of <hand>/shard_*.jsonl trials")
+    rl.add_argument("--out", required=True, help="where the relabelled shards go")
+    rl.add_argument("--workers", type=int, default=2, help="local processes")
+    rl.set_defaults(func=cmd_scorer_relabel)
     r = ss.add_parser("replay", help="how often the recorded labels repeat: every trial of a "
                                      "split run again, exactly and with a small pose jitter")
     r.add_argument("--data", default="data/scorer/heldout")

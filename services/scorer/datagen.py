@@ -48,6 +48,11 @@ class TrialRecord:
     # was alone on the table (every shard before the field existed)
     neighbours: list[dict[str, Any]] = field(default_factory=list)
     scene_level: str = ""  # the clutter level of that scene ("" when alone)
+    # which labelling protocol (sim_harness.trials.PROTOCOL) made the label: "perturbation/1"
+    # (every shard before the field existed) took the hand's grip after the lift, so an object
+    # the hand left on the table counted as held; "perturbation/2" requires it to come up
+    protocol: str = "perturbation/1"
+    rise_m: float = float("nan")  # how far the object rose with the hand (perturbation/2)
 
 
 def balanced_order(type_index: np.ndarray, n_types: int, limit: int,
@@ -246,7 +251,7 @@ def _run_trials(world: Any, hand: Any, asset: Any, body: int, pts: np.ndarray,
     across types, run the perturbation protocol, every object back at its settled pose
     before each trial."""
     from sim_harness.execution import GraspCommand
-    from sim_harness.trials import perturbation_trial
+    from sim_harness.trials import PROTOCOL, perturbation_trial
 
     records: list[dict[str, Any]] = []
     if len(pts) < 8:
@@ -277,16 +282,23 @@ def _run_trials(world: Any, hand: Any, asset: Any, body: int, pts: np.ndarray,
             mapped.T_world_base[k].tolist(), mapped.q_full[k].tolist(),
             mapped.q_preshape[k].tolist(), out.label, out.translation_m,
             out.rotation_deg, float(cg.probabilities[mapped.cgr_index[k]]), int(k),
-            candidates_from, neighbours, level)))
+            candidates_from, neighbours, level, PROTOCOL, out.rise_m)))
     return records
 
 
 def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
                   jitter_deg: float = 0.0, seed: int = 0) -> list[int]:
-    """Labels of the trials of one recorded object run again with the same protocol, in a
-    fresh world, the hand base moved by ``jitter_m`` (m) and turned by ``jitter_deg`` in a
+    """Labels of the trials of one recorded object run again with the current protocol, in
+    a fresh world, the hand base moved by ``jitter_m`` (m) and turned by ``jitter_deg`` in a
     random direction (0: an exact replay). How often they agree with the recorded labels
     bounds the accuracy any scorer can reach on these labels."""
+    return [o.label for o in replay_outcomes(records, jitter_m, jitter_deg, seed)]
+
+
+def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
+                    jitter_deg: float = 0.0, seed: int = 0) -> list[Any]:
+    """`replay_object`'s trial outcomes (`sim_harness.trials.TrialOutcome`), the recorded
+    neighbours of a clutter trial standing at their poses."""
     from scipy.spatial.transform import Rotation
 
     from services.hands.registry import load_hand
@@ -308,12 +320,18 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
     T_base_pcf = grasp_frames(hand, [r["grasp_type"] for r in records],
                               np.array([r["width_m"] for r in records]))
     pregrasp_offset_m = MapperOptions().pregrasp_offset_m
-    labels = []
+    outcomes = []
     with World(seed=seed) as world:
         body = world.add_object(ObjectSpec(kind, obj_seed, object_split(kind, obj_seed)),
                                 r0["object_position_m"], r0["object_orientation_xyzw"])
+        others = [world.add_object(ObjectSpec(nb["kind"], nb["seed"],
+                                              object_split(nb["kind"], nb["seed"])),
+                                   nb["position_m"], nb["orientation_xyzw"])
+                  for nb in r0.get("neighbours", [])]
         for r, T_bp in zip(records, T_base_pcf, strict=True):
             world.set_pose(body, r["object_position_m"], r["object_orientation_xyzw"])
+            for b, nb in zip(others, r0.get("neighbours", []), strict=True):
+                world.set_pose(b, nb["position_m"], nb["orientation_xyzw"])
             direction = rng.normal(size=(2, 3))
             direction /= np.linalg.norm(direction, axis=1, keepdims=True)
             T_jit = np.array(r["T_world_base"])  # turned about the base origin, then shifted
@@ -324,10 +342,51 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
             T_pre[:3, 3] -= pregrasp_offset_m * (T_jit[:3, :3] @ T_bp[:3, 2])
             command = GraspCommand(r["grasp_type"], hand.joint_names, np.array(r["q_full"]),
                                    np.array(r["q_preshape"]), T_jit, T_pre)
-            out = perturbation_trial(world.client_id, asset, command, body,
-                                     [world.table_id, world.plane_id])
-            labels.append(int(out.label))
-    return labels
+            outcomes.append(perturbation_trial(world.client_id, asset, command, body,
+                                               [world.table_id, world.plane_id, *others]))
+    return outcomes
+
+
+def relabel_shard(src: Path, dst: Path) -> tuple[int, int]:
+    """The trials of shard ``src`` run again with the current protocol, each record's label,
+    translation, rotation, rise and protocol replaced, written atomically to ``dst``
+    -> (trials, labels that changed)."""
+    from services.scorer.train import record_groups
+    from sim_harness.trials import PROTOCOL
+
+    records = [json.loads(line) for line in src.read_text().splitlines() if line.strip()]
+    changed = 0
+    for idx in record_groups(records).values():
+        for i, o in zip(idx, replay_outcomes([records[i] for i in idx]), strict=True):
+            changed += int(records[i]["label"] != o.label)
+            records[i].update(label=int(o.label), translation_m=o.translation_m,
+                              rotation_deg=o.rotation_deg, rise_m=o.rise_m, protocol=PROTOCOL)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_suffix(".tmp")
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+    tmp.rename(dst)
+    return len(records), changed
+
+
+def relabel(src_root: Path, dst_root: Path, workers: int = 2) -> dict[str, Any]:
+    """Every shard under ``src_root`` relabelled into the same path under ``dst_root``;
+    shards already there are skipped (resumable); progress on stderr."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    todo = [(s, dst_root / s.relative_to(src_root)) for s in sorted(src_root.glob(
+        "*/shard_*.jsonl")) if not (dst_root / s.relative_to(src_root)).exists()]
+    t0, trials, changed = time.monotonic(), 0, 0
+    with ProcessPoolExecutor(max(1, workers)) as pool:
+        for n, (t, c) in enumerate(pool.map(relabel_shard, *zip(*todo, strict=True))
+                                   if todo else []):
+            trials, changed = trials + t, changed + c
+            print(f"\r  shards {n + 1}/{len(todo)}  trials {trials}  labels changed "
+                  f"{changed / max(trials, 1):5.1%}  {trials / (time.monotonic() - t0):5.2f} "
+                  "trials/s", end="", file=sys.stderr, flush=True)
+    if todo:
+        print(file=sys.stderr)
+    return {"shards": len(todo), "trials": trials, "labels_changed": changed,
+            "seconds": time.monotonic() - t0}
 
 
 def accuracy_ceiling(agreement: float) -> float:

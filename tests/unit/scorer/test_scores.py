@@ -100,3 +100,31 @@ def test_accuracy_ceiling_bounds_the_best_guess_on_labels_that_repeat_a_fraction
         best = float(np.mean(np.maximum(hold, 1 - hold)))  # the Bayes-optimal scorer
         assert best <= accuracy_ceiling(agreement) + 1e-9
     assert accuracy_ceiling(1.0) == 1.0 and accuracy_ceiling(0.5) == 0.5
+
+
+def test_a_hand_that_leaves_the_object_on_the_table_is_not_a_stable_grasp() -> None:
+    """The stable grasp 10 cm higher closes on air: the box never comes up. Taking the grip
+    after the lift (perturbation/1) called such trials stable, since 0.5 N does not slide a
+    resting box; the object must rise with the hand."""
+    g = GRASPS["stable"]
+    T_base, T_pre = np.array(g["T_world_base"]), np.array(g["T_world_pregrasp"])
+    T_base[2, 3] += 0.10
+    T_pre[2, 3] += 0.10
+    hand = load_hand(GRASPS["hand"])
+    half = GRASPS["box_half_extents_m"]
+    cid = p.connect(p.DIRECT)
+    try:
+        p.setGravity(0, 0, -9.81, physicsClientId=cid)
+        plane = p.loadURDF(f"{pybullet_data.getDataPath()}/plane.urdf", physicsClientId=cid)
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid)
+        box = p.createMultiBody(GRASPS["box_mass_kg"], col, basePosition=[0, 0, half[2]],
+                                physicsClientId=cid)
+        command = GraspCommand(g["grasp_type"], hand.joint_names, np.array(g["q_full"]),
+                               np.array(g["q_preshape"]), T_base, T_pre)
+        asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
+        out = perturbation_trial(cid, asset, command, box, [plane])
+    finally:
+        p.disconnect(cid)
+    assert not out.collided
+    assert out.rise_m < 0.005  # the box stayed on the table
+    assert out.label == 0
