@@ -88,14 +88,23 @@ def rendered_object_cloud(world: Any, body: int) -> tuple[np.ndarray, np.ndarray
     return rendered_clouds(world, [body])[0]
 
 
-def rendered_clouds(world: Any, bodies: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """`rendered_object_cloud` of each of ``bodies`` from one rendering of the rig."""
+def rig_frames(world: Any) -> list[Any]:
+    """The default camera rig's frames of ``world`` (`sim_harness.cameras.Frame`)."""
+    from sim_harness.cameras import RigSpec, make_rig
+
+    return [world.render(cam) for cam in make_rig(RigSpec(), world.table.top_z_m)]
+
+
+def rendered_clouds(world: Any, bodies: list[int], frames: list[Any] | None = None,
+                    ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """`rendered_object_cloud` of each of ``bodies`` from one rendering of the rig
+    (``frames``, when the caller has rendered it already)."""
     from services.perception.core import PerceptionOptions
     from services.perception.fusion import object_surface, voxel_downsample
-    from sim_harness.cameras import RigSpec, backproject, make_rig
+    from sim_harness.cameras import backproject
 
-    cameras = make_rig(RigSpec(), world.table.top_z_m)
-    frames = [world.render(cam) for cam in cameras]
+    frames = rig_frames(world) if frames is None else frames
+    cameras = [f.camera for f in frames]
     centres = np.stack([c.T_world_camera[:3, 3] for c in cameras])
     out = []
     for body in bodies:
@@ -128,13 +137,12 @@ def perceived_segment(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
 
     from services.perception.core import PerceptionOptions, perceive
     from services.perception.views import decode_views
-    from sim_harness.cameras import RigSpec, make_rig
     from sim_harness.loop import views_from_frames
 
-    frames = [world.render(cam) for cam in make_rig(RigSpec(), world.table.top_z_m)]
+    frames = rig_frames(world)
     scene = perceive(decode_views(views_from_frames(frames)), None,
                      PerceptionOptions(compute_descriptors=False))
-    own, _ = rendered_clouds(world, [body])[0]
+    own, _ = rendered_clouds(world, [body], frames)[0]
     pts = scene.cloud.points_m
     ids = scene.instance_ids
     empty = np.zeros((0, 3), np.float32)
@@ -146,6 +154,25 @@ def perceived_segment(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
         return empty, empty
     on = ids == int(hits.argmax())
     return np.asarray(pts[on]), np.asarray(scene.cloud.normals[on])
+
+
+def write_shard(path: Path, records: list[dict[str, Any]]) -> None:
+    """A shard appears whole or not at all: written beside ``path``, then renamed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+    tmp.rename(path)
+
+
+def add_neighbours(world: Any, neighbours: list[dict[str, Any]]) -> list[int]:
+    """A clutter trial's recorded neighbours (`TrialRecord.neighbours`) placed in ``world``
+    at their poses -> their body ids."""
+    from sim_harness.objects import ObjectSpec
+    from sim_harness.splits import object_split
+
+    return [world.add_object(ObjectSpec(nb["kind"], nb["seed"],
+                                        object_split(nb["kind"], nb["seed"])),
+                             nb["position_m"], nb["orientation_xyzw"]) for nb in neighbours]
 
 
 def antipodal_candidates(hand: Any, points_m: np.ndarray, normals: np.ndarray,
@@ -324,10 +351,7 @@ def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
     with World(seed=seed) as world:
         body = world.add_object(ObjectSpec(kind, obj_seed, object_split(kind, obj_seed)),
                                 r0["object_position_m"], r0["object_orientation_xyzw"])
-        others = [world.add_object(ObjectSpec(nb["kind"], nb["seed"],
-                                              object_split(nb["kind"], nb["seed"])),
-                                   nb["position_m"], nb["orientation_xyzw"])
-                  for nb in r0.get("neighbours", [])]
+        others = add_neighbours(world, r0.get("neighbours", []))
         for r, T_bp in zip(records, T_base_pcf, strict=True):
             world.set_pose(body, r["object_position_m"], r["object_orientation_xyzw"])
             for b, nb in zip(others, r0.get("neighbours", []), strict=True):
@@ -361,10 +385,7 @@ def relabel_shard(src: Path, dst: Path) -> tuple[int, int]:
             changed += int(records[i]["label"] != o.label)
             records[i].update(label=int(o.label), translation_m=o.translation_m,
                               rotation_deg=o.rotation_deg, rise_m=o.rise_m, protocol=PROTOCOL)
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_suffix(".tmp")
-    tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
-    tmp.rename(dst)
+    write_shard(dst, records)
     return len(records), changed
 
 
@@ -458,9 +479,7 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
         ready, _ = ray.wait(list(pending), num_returns=1)
         _, _, path = pending.pop(ready[0])
         records = ray.get(ready[0])
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
-        tmp.rename(path)  # a shard appears whole or not at all
+        write_shard(path, records)
         done_trials += len(records)
         positives += sum(r["label"] for r in records)
         rate = done_trials / max(time.monotonic() - t0, 1e-9)

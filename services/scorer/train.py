@@ -97,15 +97,16 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
 
     spec = ObjectSpec(kind, seed, object_split(kind, seed))
     if source == "rendered":
-        from services.scorer.datagen import perceived_segment, rendered_object_cloud
+        from services.scorer.datagen import (
+            add_neighbours,
+            perceived_segment,
+            rendered_object_cloud,
+        )
         from sim_harness.world import World
 
         with World() as world:
             body = world.add_object(spec, position_m, orientation_xyzw)
-            for nb in neighbours or []:
-                world.add_object(ObjectSpec(nb["kind"], nb["seed"],
-                                            object_split(nb["kind"], nb["seed"])),
-                                 nb["position_m"], nb["orientation_xyzw"])
+            add_neighbours(world, neighbours or [])
             if neighbours and segment == "perceived":
                 return perceived_segment(world, body)
             if segment not in ("perceived", "rendered"):

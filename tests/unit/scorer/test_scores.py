@@ -30,10 +30,15 @@ def _box_cloud() -> tuple[np.ndarray, np.ndarray]:
     return box_surface(2 * np.array(GRASPS["box_half_extents_m"]), spacing_m=0.003)
 
 
-def _sim_label(name: str) -> int:
-    """Re-run the perturbation trial: the fixture's labels are the simulator's, not ours."""
+def _box_trial(name: str, raise_m: float = 0.0):
+    """Re-run the perturbation trial of fixture grasp ``name`` (hand and pre-grasp raised by
+    ``raise_m``) on the fixture's box: the fixture's labels are the simulator's, not ours."""
     hand = load_hand(GRASPS["hand"])
     half = GRASPS["box_half_extents_m"]
+    g = GRASPS[name]
+    T_base, T_pre = np.array(g["T_world_base"]), np.array(g["T_world_pregrasp"])
+    T_base[2, 3] += raise_m
+    T_pre[2, 3] += raise_m
     cid = p.connect(p.DIRECT)
     try:
         p.setGravity(0, 0, -9.81, physicsClientId=cid)
@@ -42,14 +47,16 @@ def _sim_label(name: str) -> int:
         box = p.createMultiBody(GRASPS["box_mass_kg"], col, basePosition=[0, 0, half[2]],
                                 physicsClientId=cid)
         p.changeDynamics(box, -1, lateralFriction=GRASPS["friction"], physicsClientId=cid)
-        g = GRASPS[name]
         command = GraspCommand(g["grasp_type"], hand.joint_names, np.array(g["q_full"]),
-                               np.array(g["q_preshape"]), np.array(g["T_world_base"]),
-                               np.array(g["T_world_pregrasp"]))
+                               np.array(g["q_preshape"]), T_base, T_pre)
         asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
-        return perturbation_trial(cid, asset, command, box, [plane]).label
+        return perturbation_trial(cid, asset, command, box, [plane])
     finally:
         p.disconnect(cid)
+
+
+def _sim_label(name: str) -> int:
+    return _box_trial(name).label
 
 
 def test_known_stable_box_grasp_scores_above_a_known_unstable_one(model) -> None:
@@ -106,25 +113,7 @@ def test_a_hand_that_leaves_the_object_on_the_table_is_not_a_stable_grasp() -> N
     """The stable grasp 10 cm higher closes on air: the box never comes up. Taking the grip
     after the lift (perturbation/1) called such trials stable, since 0.5 N does not slide a
     resting box; the object must rise with the hand."""
-    g = GRASPS["stable"]
-    T_base, T_pre = np.array(g["T_world_base"]), np.array(g["T_world_pregrasp"])
-    T_base[2, 3] += 0.10
-    T_pre[2, 3] += 0.10
-    hand = load_hand(GRASPS["hand"])
-    half = GRASPS["box_half_extents_m"]
-    cid = p.connect(p.DIRECT)
-    try:
-        p.setGravity(0, 0, -9.81, physicsClientId=cid)
-        plane = p.loadURDF(f"{pybullet_data.getDataPath()}/plane.urdf", physicsClientId=cid)
-        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid)
-        box = p.createMultiBody(GRASPS["box_mass_kg"], col, basePosition=[0, 0, half[2]],
-                                physicsClientId=cid)
-        command = GraspCommand(g["grasp_type"], hand.joint_names, np.array(g["q_full"]),
-                               np.array(g["q_preshape"]), T_base, T_pre)
-        asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
-        out = perturbation_trial(cid, asset, command, box, [plane])
-    finally:
-        p.disconnect(cid)
+    out = _box_trial("stable", raise_m=0.10)
     assert not out.collided
     assert out.rise_m < 0.005  # the box stayed on the table
     assert out.label == 0
