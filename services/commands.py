@@ -295,7 +295,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
                                {"data": args.data, "command": " ".join(["adavlg", *sys.argv[1:]]),
                                 **run_provenance()}, args.coord_noise_m,
                                args.contact_dropout, args.mirror_loho and kind == "loho",
-                               args.occlusion)
+                               args.occlusion, args.label_weights)
         print(json.dumps({"weights": card["weights"], "hands": train_hands,
                           "eval": card["eval"]}, indent=2))
     return 0
@@ -394,6 +394,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--occlusion", type=float, default=0.0,
                    help="cut this fraction of the training samples by a random plane, as a "
                         "neighbour or the view hides one side of the object in clutter")
+    t.add_argument("--label-weights", choices=("balanced", "natural"), default="balanced",
+                   help="balanced: positives and negatives of each hand weigh the same (beta "
+                        "under a 50 %% prior); natural: as often as they occur, so beta is "
+                        "the chance that such a candidate holds")
     t.add_argument("--mirror-loho", action="store_true",
                    help="leave-one-hand-out models: reflect training samples at random in "
                         "the grasp frame, to face a hand they never saw (the joint and "

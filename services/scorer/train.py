@@ -277,13 +277,25 @@ def occlude(features: torch.Tensor, mask: torch.Tensor, object_grasp: torch.Tens
             torch.where(cut[:, None], new_obj, object_grasp))
 
 
-def balanced_weights(labels: np.ndarray, hands: np.ndarray) -> np.ndarray:
+LABEL_WEIGHTS = ("balanced", "natural")
+
+
+def loss_weights(labels: np.ndarray, hands: np.ndarray, label_weights: str = "balanced",
+                 ) -> np.ndarray:
     """Per-sample loss weights: every hand weighs the same (the hands have different amounts
-    of data) and within each hand positives and negatives weigh the same (the data has
-    15-80 % positives depending on the hand)."""
+    of data). ``balanced``: within each hand positives and negatives weigh the same too (the
+    data has 10-60 % positives depending on the hand), so beta is a probability under a 50 %
+    prior. ``natural``: each hand's trials weigh alike, so beta estimates the chance that a
+    mapper candidate like this one holds -- what a client thresholding beta at 0.5 expects."""
+    if label_weights not in LABEL_WEIGHTS:
+        raise ValueError(f"label weights '{label_weights}': expected one of {LABEL_WEIGHTS}")
     w = np.zeros(len(labels), np.float32)
     for h in np.unique(hands):
-        for sel in ((hands == h) & (labels > 0.5), (hands == h) & (labels <= 0.5)):
+        of_hand = hands == h
+        if label_weights == "natural":
+            w[of_hand] = 1.0 / of_hand.sum()
+            continue
+        for sel in (of_hand & (labels > 0.5), of_hand & (labels <= 0.5)):
             if sel.any():
                 w[sel] = 1.0 / sel.sum()
     return w * len(labels) / max(w.sum(), 1e-12)
@@ -293,11 +305,12 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
                 weight_decay: float = 0.05, seed: int = 0,
                 config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
                 contact_dropout: float = 0.0, mirror: bool = False,
-                occlusion: float = 0.0) -> DecisionModel:
+                occlusion: float = 0.0, label_weights: str = "balanced") -> DecisionModel:
     """``contact_dropout``: each training sample loses a random fraction (uniform in [0, this])
     of its contacts, as a partial or noisy object cloud would lose them. ``mirror``: each
     sample is reflected at random in the grasp frame's yz and/or xz plane (see `reflect`).
-    ``occlusion``: the probability that a sample is cut by a random plane (see `occlude`)."""
+    ``occlusion``: the probability that a sample is cut by a random plane (see `occlude`).
+    ``label_weights``: see `loss_weights`."""
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     model = DecisionModel(config)
@@ -309,7 +322,7 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
     U = torch.from_numpy(ds.up_grasp)
     OBJ = torch.from_numpy(ds.object_grasp)
     Y = torch.from_numpy(ds.labels)
-    W = torch.from_numpy(balanced_weights(ds.labels, ds.hands))
+    W = torch.from_numpy(loss_weights(ds.labels, ds.hands, label_weights))
     t0 = time.monotonic()
     for epoch in range(epochs):
         perm = torch.randperm(len(ds), generator=gen)
@@ -429,7 +442,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                     epochs: int, lr: float, evals: dict[str, HoiDataset],
                     provenance: dict[str, Any], coord_sigma_m: float = 0.005,
                     contact_dropout: float = 0.0, mirror: bool = False,
-                    occlusion: float = 0.0) -> dict[str, Any]:
+                    occlusion: float = 0.0, label_weights: str = "balanced") -> dict[str, Any]:
     """Train on ``hands`` of ``ds``, save the weights and a model card beside them: data per
     hand, configuration, and accuracy per hand on the training fit and on each evaluation
     split (reported only: nothing is chosen on them here)."""
@@ -441,7 +454,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
     t0 = time.monotonic()
     model = train_model(train, epochs=epochs, lr=lr, config=config,
                         coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout,
-                        mirror=mirror, occlusion=occlusion)
+                        mirror=mirror, occlusion=occlusion, label_weights=label_weights)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     scored = {"train_fit": train, **evals}
@@ -453,7 +466,11 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                           for h in hands},
         "trials": len(train), "config": asdict(config), "epochs": epochs, "lr": lr,
         "optimizer": "AdamW, weight decay 0.05, cosine schedule, batch 128",
-        "loss": "BCE, positives and negatives balanced per hand",
+        "loss": "BCE, every hand weighted alike; " + (
+            "positives and negatives balanced per hand (beta under a 50 % prior)"
+            if label_weights == "balanced" else
+            "each hand's trials weighted alike (beta: the chance a candidate like it holds)"),
+        "label_weights": label_weights,
         "augmentation": f"Gaussian noise {coord_sigma_m * 1000:g} mm on coordinates, 0.02 on "
                         "normals" + (f"; up to {contact_dropout:.0%} of the contacts dropped"
                                      if contact_dropout > 0 else "")

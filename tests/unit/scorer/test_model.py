@@ -171,3 +171,20 @@ def test_an_empty_hoi_scores_near_zero_whatever_the_object_context() -> None:
                                      [0.3, 0, 0.2, 0.03, 0.03, 0.03]]))
     assert torch.sigmoid(logits[0]) > 0.5
     assert (torch.sigmoid(logits[1:]) < 1e-6).all()
+
+
+def test_loss_weights_balance_hands_and_optionally_labels() -> None:
+    from services.scorer.train import loss_weights
+
+    labels = np.array([1, 0, 0, 0, 1, 0], np.float32)  # hand a: 1 of 4 holds; hand b: 1 of 2
+    hands = np.array(["a", "a", "a", "a", "b", "b"])
+    balanced = loss_weights(labels, hands, "balanced")
+    natural = loss_weights(labels, hands, "natural")
+    for w in (balanced, natural):
+        assert np.isclose(w[hands == "a"].sum(), w[hands == "b"].sum())  # hands weigh alike
+        assert np.isclose(w.sum(), len(labels))
+    a = hands == "a"
+    assert np.isclose(balanced[a & (labels > 0.5)].sum(), balanced[a & (labels < 0.5)].sum())
+    assert np.allclose(natural[a], natural[a][0])  # a hand's trials weigh alike: the prior stays
+    with pytest.raises(ValueError, match="label weights"):
+        loss_weights(labels, hands, "equal")
