@@ -11,6 +11,9 @@ import sys
 from pathlib import Path
 
 DEFAULT_WEIGHTS = "data/scorer/models/decision_model.pt"  # the joint model the scorer serves
+# Trial records of the current labelling protocol (perturbation/2), one <split>/ per split.
+# data/scorer/<split> keeps the perturbation/1 trials they were relabelled from.
+TRIALS_ROOT = "data/scorer/v2"
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from services.demo import run_demo
@@ -196,7 +199,7 @@ def cmd_scorer(args: argparse.Namespace) -> int:
     from services.scorer.datagen import gen_data
 
     hands = args.hands.split(",")
-    out = Path(args.out or f"data/scorer/{args.split}")
+    out = Path(args.out or f"{TRIALS_ROOT}/{args.split}")
     stats = gen_data(out, hands, args.trials, args.per_shard, args.workers,
                      args.address, args.seed, split=args.split,
                      candidates_from=args.candidates_from, scenes=args.scenes)
@@ -376,10 +379,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--split", default="train", choices=["train", "validation", "heldout"],
                    help="object split (train for training; the others only for evaluation)")
-    g.add_argument("--out", default=None, help="default data/scorer/<split>")
+    g.add_argument("--out", default=None, help=f"default {TRIALS_ROOT}/<split>")
     g.set_defaults(func=cmd_scorer)
     t = ss.add_parser("train", help="train the decision model on training-split trials")
-    t.add_argument("--data", default="data/scorer/train",
+    t.add_argument("--data", default=f"{TRIALS_ROOT}/train",
                    help="comma list of trial roots, e.g. data/scorer/train,"
                         "data/scorer/train_rendered (training-split objects only); root*K "
                         "counts that root's trials K times")
@@ -421,7 +424,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.set_defaults(func=cmd_scorer_train)
     e = ss.add_parser("eval", help="accuracy and ROC-AUC per hand on a split's trials")
     e.add_argument("--weights", default=DEFAULT_WEIGHTS)
-    e.add_argument("--data", default="data/scorer/validation")
+    e.add_argument("--data", default=f"{TRIALS_ROOT}/validation")
     e.set_defaults(func=cmd_scorer_eval)
     rl = ss.add_parser("relabel", help="run every recorded trial of a root again with the "
                                        "current labelling protocol into a new root "
@@ -432,7 +435,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     rl.set_defaults(func=cmd_scorer_relabel)
     r = ss.add_parser("replay", help="how often the recorded labels repeat: every trial of a "
                                      "split run again, exactly and with a small pose jitter")
-    r.add_argument("--data", default="data/scorer/heldout")
+    r.add_argument("--data", default=f"{TRIALS_ROOT}/heldout")
     r.add_argument("--jitter-mm", type=float, default=0.5)
     r.add_argument("--jitter-deg", type=float, default=1.0)
     r.add_argument("--workers", type=int, default=2, help="local processes")
@@ -459,7 +462,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--weights", default=DEFAULT_WEIGHTS,
                    help="scorer: the joint model; single_<hand>.pt and loho_<hand>.pt beside it "
                         "are the single-hand and leave-one-hand-out models")
-    p.add_argument("--data", default="data/scorer", help="scorer: root of <split>/ trial shards")
+    p.add_argument("--data", default=TRIALS_ROOT, help="scorer: root of <split>/ trial shards")
     p.add_argument("--out", default=None, help="result JSON (default docs/results/NAME.json)")
     p.add_argument("--hands", default=None, help="mapper: comma-separated hands")
     p.add_argument("--repeats", type=int, default=20)
