@@ -89,7 +89,7 @@ def test_a_hand_far_from_the_object_has_no_contacts_and_scores_low(model) -> Non
 
 def test_held_out_parallel_trials_are_ranked_well() -> None:
     """Fresh simulated outcomes on held-out objects (never trained on) are separated by beta."""
-    records = [r for r in load_records(ROOT / "data" / "scorer" / "heldout")
+    records = [r for r in load_records(ROOT / "data" / "scorer" / "v2" / "heldout")
                if r["hand"] == "parallel"]
     assert len(records) >= 100
     ds = build_dataset(records)
