@@ -439,7 +439,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--jitter-mm", type=float, default=0.5)
     r.add_argument("--jitter-deg", type=float, default=1.0)
     r.add_argument("--workers", type=int, default=2, help="local processes")
-    r.add_argument("--out", default="docs/results/scorer_labels.json")
+    r.add_argument("--out", default="docs/results/scorer_labels_repeat_v2.json")
     r.set_defaults(func=cmd_scorer_replay)
     p = sub.add_parser("demo", help="start the stack, check it, run the main job, stop it")
     p.add_argument("--out", default="docs/demo", help="directory for pictures and results")
