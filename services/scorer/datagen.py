@@ -396,8 +396,7 @@ def relabel(src_root: Path, dst_root: Path, workers: int = 2) -> dict[str, Any]:
 
     # shard-major order, as gen-data: an interrupted run leaves every hand about as far along
     shards = sorted(src_root.glob("*/shard_*.jsonl"), key=lambda s: (s.name, s.parent.name))
-    todo = [(s, dst_root / s.relative_to(src_root)) for s in shards
-            if not (dst_root / s.relative_to(src_root)).exists()]
+    todo = [(s, d) for s in shards if not (d := dst_root / s.relative_to(src_root)).exists()]
     t0, trials, changed = time.monotonic(), 0, 0
     with ProcessPoolExecutor(max(1, workers)) as pool:
         for n, (t, c) in enumerate(pool.map(relabel_shard, *zip(*todo, strict=True))

@@ -55,12 +55,8 @@ def _box_trial(name: str, raise_m: float = 0.0):
         p.disconnect(cid)
 
 
-def _sim_label(name: str) -> int:
-    return _box_trial(name).label
-
-
 def test_known_stable_box_grasp_scores_above_a_known_unstable_one(model) -> None:
-    assert (_sim_label("stable"), _sim_label("unstable")) == (1, 0)
+    assert (_box_trial("stable").label, _box_trial("unstable").label) == (1, 0)
     hand = load_hand(GRASPS["hand"])
     pts, nrm = _box_cloud()
     T = np.array([GRASPS[n]["T_world_base"] for n in ("stable", "unstable")])
