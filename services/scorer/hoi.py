@@ -141,8 +141,8 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     pair, within = pair[near], within[near]
     p_all = pt.point_order[within]
     k_all = k_q[pair]
-    Tw = T_world_link[k_all, hand.surface_link_index[p_all]]
-    pts_w = np.einsum("nij,nj->ni", Tw[:, :3, :3], hand.surface_xyz_link[p_all]) + Tw[:, :3, 3]
+    Tw = T_world_link[k_all, hand.surface_link_index[p_all], :3]  # [n, 3, 4]: R | t rows only
+    pts_w = np.einsum("nij,nj->ni", Tw[:, :, :3], hand.surface_xyz_link[p_all]) + Tw[:, :, 3]
     dist, o_idx = tree.query(pts_w, k=1, distance_upper_bound=delta_d_m, workers=workers)
     hit = np.flatnonzero(np.isfinite(dist))
     if not len(hit):
@@ -152,11 +152,13 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     # are ordered by a fixed random rank of the object point, so the max_contacts kept are a
     # uniform subset whatever order the cloud comes in (a depth image's is row by row).
     rank = np.random.default_rng(0).permutation(len(obj_p))
-    # = np.lexsort((d_hit, rank[o_hit], k_idx)) as two stable sorts on one int64 key: 2.5x
-    # faster than a three-key lexsort.
-    by_d = np.argsort(d_hit, kind="stable")
-    key = (k_idx.astype(np.int64) * len(obj_p) + rank[o_hit])[by_d]
-    order = by_d[np.argsort(key, kind="stable")]
+    # = np.lexsort((d_hit, rank[o_hit], k_idx)) as one sort of one int64 key, the distance
+    # (< delta_d_m) in every low bit the (candidate, point) part leaves free: ~1e-13 m steps
+    # for 512 candidates on 6,000 points, 4x faster than the lexsort.
+    steps = np.int64(1) << (62 - int(np.ceil(np.log2(K * len(obj_p) + 1))))
+    key = (k_idx.astype(np.int64) * len(obj_p) + rank[o_hit]) * steps + np.minimum(
+        d_hit / delta_d_m * steps, steps - 1).astype(np.int64)
+    order = np.argsort(key, kind="stable")  # ties (coincident hand points): first sampled
     k_s, o_s, p_s = k_idx[order], o_hit[order], p_idx[order]
     first = np.ones(len(k_s), bool)
     first[1:] = (k_s[1:] != k_s[:-1]) | (o_s[1:] != o_s[:-1])
@@ -170,9 +172,11 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     R_gw = np.swapaxes(T_wg[k_s, :3, :3], 1, 2)  # world -> grasp rotation per pair
     po = np.einsum("nij,nj->ni", R_gw, obj_p[o_s] - T_wg[k_s, :3, 3])
     no = np.einsum("nij,nj->ni", R_gw, obj_n[o_s])
-    T_gl = np.linalg.inv(T_bg)[k_s] @ T_base_link[k_s, hand.surface_link_index[p_s]]
-    ph = np.einsum("nij,nj->ni", T_gl[:, :3, :3], hand.surface_xyz_link[p_s]) + T_gl[:, :3, 3]
-    nh = np.einsum("nij,nj->ni", T_gl[:, :3, :3], hand.surface_normal_link[p_s])
+    # Grasp <- link once per (candidate, link), not once per pair: K x L < pairs.
+    T_grasp_link = (np.linalg.inv(T_bg)[:, None] @ T_base_link)[..., :3, :]
+    T_gl = T_grasp_link[k_s, hand.surface_link_index[p_s]]  # [n, 3, 4]
+    ph = np.einsum("nij,nj->ni", T_gl[:, :, :3], hand.surface_xyz_link[p_s]) + T_gl[:, :, 3]
+    nh = np.einsum("nij,nj->ni", T_gl[:, :, :3], hand.surface_normal_link[p_s])
     feats[k_s, slot] = np.concatenate([po, no, ph, nh], axis=1)
     mask[k_s, slot] = True
     return HoiBatch(feats, mask, counts, up, obj_g)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from services.hands.registry import load_hand
 from services.mapper.core import CGRs, MapperConstraints, MapperOptions, map_grasps
@@ -51,3 +52,42 @@ def test_object_context_is_the_cloud_centroid_and_extent_in_each_grasp_frame() -
     # uniform on [-a, a]: RMS a / sqrt(3); the turned frame swaps the x and y extents
     assert np.allclose(out[0, 3:], half / np.sqrt(3), rtol=0.05)
     assert np.allclose(out[1, 3:], half[[1, 0, 2]] / np.sqrt(3), rtol=0.05)
+
+
+def test_contacts_match_the_brute_force_definition_over_every_hand_object_pair() -> None:
+    """The culled, sorted extraction equals the definition computed over all pairs: every
+    hand point within delta_d picks its nearest object point, and each (candidate, object
+    point) keeps the nearest hand point that picked it."""
+    from services.scorer.hoi import DELTA_D_M
+
+    hand = load_hand("dh3")
+    rng = np.random.default_rng(3)
+    pts, nrm = box_surface(np.array([0.05, 0.07, 0.10]), spacing_m=0.004)
+    # Jitter within each face: no two object points coincide (box edges repeat them), so
+    # "nearest" has one answer.
+    pts = pts + rng.uniform(-0.001, 0.001, pts.shape) * (1.0 - np.abs(nrm))
+    K = 6
+    T = np.tile(np.eye(4), (K, 1, 1))
+    T[:, :3, :3] = Rotation.random(K, random_state=3).as_matrix()
+    T[:, :3, 3] = rng.uniform([-0.06, -0.06, 0.0], [0.06, 0.06, 0.15], (K, 3))
+    q = rng.uniform(hand.q_lower, hand.q_upper, (K, len(hand.q_lower)))
+    frames = np.tile(np.eye(4), (K, 1, 1))
+    hoi = extract_hoi(hand, T, q, frames, pts, nrm, max_contacts=4096)
+    hp, hn, _ = hand.surface_points_at(q)  # base frame
+    hp_w = np.einsum("kij,kpj->kpi", T[:, :3, :3], hp) + T[:, None, :3, 3]
+    d = np.linalg.norm(hp_w[:, :, None] - pts[None, None], axis=-1)  # [K, P, O]
+    assert hoi.counts.sum() > 20  # the poses do touch the box
+    for k in range(K):
+        nearest_o, dist = d[k].argmin(axis=1), d[k].min(axis=1)
+        expected = {}
+        for p in np.flatnonzero(dist < DELTA_D_M):
+            o = nearest_o[p]
+            if o not in expected or dist[p] < dist[expected[o]]:
+                expected[o] = p
+        assert hoi.counts[k] == len(expected)
+        got = hoi.features[k][hoi.mask[k]]
+        R, t = T[k, :3, :3], T[k, :3, 3]  # grasp frame = base frame here
+        want = np.array([np.concatenate([R.T @ (pts[o] - t), R.T @ nrm[o], hp[k, p], hn[k, p]])
+                         for o, p in expected.items()]).reshape(-1, 12)
+        order = lambda a: a[np.lexsort(a[:, :3].T)]  # noqa: E731
+        np.testing.assert_allclose(order(got), order(want), atol=1e-5)
