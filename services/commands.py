@@ -290,7 +290,8 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
             raise SystemExit(f"{flag}: no training records of hand '{missing[0]}' in {args.data} "
                              f"(hands there: {', '.join(present)})")
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers,
-                         object_context=args.object_context)
+                         object_context=args.object_context,
+                         uncapped_count=args.uncapped_count)
     for kind, train_hands, path in training_jobs(args.suite or "joint", hands, extra,
                                                  Path(args.out)):
         print(f"training {path} on {','.join(train_hands)}", file=sys.stderr)
@@ -310,7 +311,8 @@ def cmd_scorer_eval(args: argparse.Namespace) -> int:
 
     model = load_model(Path(args.weights))
     ds = build_dataset(load_records(Path(args.data)))
-    rows = evaluate(predict(model, ds.features, ds.mask, ds.up_grasp, ds.object_grasp), ds)
+    rows = evaluate(predict(model, ds.features, ds.mask, ds.up_grasp, ds.object_grasp,
+                             ds.counts), ds)
     print(json.dumps({"weights": args.weights, "data": args.data, "per_hand": rows}, indent=2))
     return 0
 
@@ -419,6 +421,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--object-context", action="store_true",
                    help="the model also sees the object cloud's centroid and extent in the "
                         "grasp frame")
+    t.add_argument("--uncapped-count", action="store_true",
+                   help="the cardinality MLP sees the contact count before the cut to 64 "
+                        "contacts (the contact area), not the kept contacts")
     t.add_argument("--threads", type=int, default=2, help="torch threads")
     t.add_argument("--out", default=DEFAULT_WEIGHTS)
     t.set_defaults(func=cmd_scorer_train)

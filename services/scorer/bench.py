@@ -104,7 +104,8 @@ def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
         hand, T, q, types, width_m, pts, nrm = job
         hoi = extract_hoi(hand, T, q, grasp_frames(hand, types, width_m), pts, nrm,
                           workers=threads)
-        return predict(model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp)
+        return predict(model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp,
+                       hoi.counts)
 
     torch.set_num_threads(threads)
     total = sum(len(j[1]) for j in jobs)
@@ -173,7 +174,7 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
             for hand, path in per_hand.items():
                 if path not in cache:
                     cache[path] = predict(models[path], ds.features, ds.mask, ds.up_grasp,
-                                          ds.object_grasp)
+                                          ds.object_grasp, ds.counts)
                 sel = ds.hands == hand
                 rows.append(_row(hand, split, kind, cache[path][sel], ds.labels[sel], 0.5))
                 curves[(split, hand, kind)] = (cache[path][sel], ds.labels[sel])

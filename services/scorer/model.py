@@ -38,6 +38,9 @@ class ModelConfig:
     # the object cloud's centroid and extent in the grasp frame join every contact and the
     # head: where the weight acts relative to the contacts (not in the paper)
     object_context: bool = False
+    # phi sees |X| before the cut to max_contacts (not in the paper): beyond 64 contacts the
+    # chance that a dh3 grasp holds still rises from 62 % to over 90 % with the contact area
+    uncapped_count: bool = False
 
 
 def _nearest(d: torch.Tensor, k: int) -> torch.Tensor:
@@ -110,10 +113,12 @@ class DecisionModel(nn.Module):
 
     def forward(self, features: torch.Tensor, mask: torch.Tensor,
                 up_grasp: torch.Tensor | None = None,
-                object_grasp: torch.Tensor | None = None) -> torch.Tensor:
+                object_grasp: torch.Tensor | None = None,
+                contact_count: torch.Tensor | None = None) -> torch.Tensor:
         """features [B, M, 12] (xyz first, grasp frame), mask [B, M], up_grasp [B, 3] (world +z
         in the grasp frame; required when config.gravity), object_grasp [B, 6] (centroid and
-        extent, m, grasp frame; required when config.object_context) -> logits [B]
+        extent, m, grasp frame; required when config.object_context), contact_count [B] (|X|
+        before the cut to M; required when config.uncapped_count) -> logits [B]
         (beta = sigmoid)."""
         # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer.
         scale = torch.ones(features.shape[-1], dtype=features.dtype, device=features.device)
@@ -141,7 +146,13 @@ class DecisionModel(nn.Module):
         u_max = x.masked_fill(~mask[..., None], -1e9).amax(dim=1)
         u_max = torch.where(mask.any(dim=1, keepdim=True), u_max, torch.zeros_like(u_max))
         u_std = (((x - u_mean[:, None]) ** 2 * m).sum(dim=1) / n).clamp(min=1e-8).sqrt()
-        card = self.phi(torch.log1p(mask.sum(dim=1, keepdim=True).float()))
+        if self.config.uncapped_count:
+            if contact_count is None:
+                raise ValueError("this decision model needs contact_count (config.uncapped_count)")
+            count = contact_count.to(x.dtype)[:, None]
+        else:
+            count = mask.sum(dim=1, keepdim=True).to(x.dtype)
+        card = self.phi(torch.log1p(count))
         w = F.softmax(self.psi(torch.cat([u_max, u_mean, u_std, card], dim=1)), dim=1)
         z = w[:, :1] * u_max + w[:, 1:2] * u_mean + w[:, 2:3] * u_std
         if self.config.head_context:

@@ -80,7 +80,8 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                 frames = grasp_frames(hand, hand.grasp_type_names[:1], np.array([0.05]))
                 hoi = extract_hoi(hand, np.eye(4)[None], np.zeros((1, len(hand.joint_names))),
                                   frames, cloud, normals)
-                predict(self.model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp)
+                predict(self.model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp,
+                        hoi.counts)
             except Exception as exc:  # a broken user hand must not keep the service down
                 _log.warning("scorer warm-up failed", hand=name, error=str(exc))
 
@@ -131,7 +132,8 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                 f"candidates[{k}].grasp_type",
                 f"{problem}; known: {', '.join(hand.grasp_type_names)}") from exc
         hoi = extract_hoi(hand, T, q, frames, pts, nrm, workers=self.threads)
-        beta = predict(self.model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp)
+        beta = predict(self.model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp,
+                       hoi.counts)
         return pb.ScoreResponse(request_id=current_request_id(),
                                 stability=to_ndarray(beta.astype(np.float32)),
                                 contact_counts=to_ndarray(hoi.counts.astype(np.int32)),

@@ -36,9 +36,9 @@ OBJECT_CLOUD = "rendered"
 # or its ground-truth rendered pixels ("rendered").
 CLUTTER_SEGMENT = "perceived"
 # What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
-HOI_CACHE_VERSION = (f"hoi/6 object-context grasp-frame random-subset delta_d={DELTA_D_M} "
-                     f"spacing={OBJECT_SPACING_M} max_contacts=64 cloud={OBJECT_CLOUD} "
-                     f"clutter-segment={CLUTTER_SEGMENT}")
+HOI_CACHE_VERSION = (f"hoi/7 uncapped-counts object-context grasp-frame random-subset "
+                     f"delta_d={DELTA_D_M} spacing={OBJECT_SPACING_M} max_contacts=64 "
+                     f"cloud={OBJECT_CLOUD} clutter-segment={CLUTTER_SEGMENT}")
 
 
 @dataclass
@@ -50,11 +50,17 @@ class HoiDataset:
     cgr_probability: np.ndarray  # float32 [N], NaN where the record predates the field
     up_grasp: np.ndarray  # float32 [N, 3], world +z in each trial's grasp frame
     object_grasp: np.ndarray  # float32 [N, 6], object centroid and extent (m), grasp frame
+    # int32 [N], |X| before the cut to M contacts (None: the kept contacts, mask.sum)
+    counts: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.counts is None:
+            self.counts = self.mask.sum(axis=1).astype(np.int32)
 
     def subset(self, keep: np.ndarray) -> HoiDataset:
         return HoiDataset(self.features[keep], self.mask[keep], self.labels[keep],
                           self.hands[keep], self.cgr_probability[keep], self.up_grasp[keep],
-                          self.object_grasp[keep])
+                          self.object_grasp[keep], self.counts[keep])
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -152,7 +158,7 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset
     if groups:
         print(file=sys.stderr)
     clouds = [made[key[1:]] for key in groups]
-    feats, masks, ups, objs = [], [], [], []
+    feats, masks, ups, objs, counts = [], [], [], [], []
     order: list[int] = []
     for ((hand_name, *_), idx), (pts, nrm) in zip(groups.items(), clouds, strict=True):
         try:
@@ -168,6 +174,7 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset
         masks.append(hoi.mask)
         ups.append(hoi.up_grasp)
         objs.append(hoi.object_grasp)
+        counts.append(hoi.counts)
         order.extend(idx)
     recs = [records[i] for i in order]
     if not recs:
@@ -178,7 +185,7 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset
                       np.array([r["label"] for r in recs], np.float32),
                       np.array([r["hand"] for r in recs]),
                       np.array([r.get("cgr_probability", np.nan) for r in recs], np.float32),
-                      np.concatenate(ups), np.concatenate(objs))
+                      np.concatenate(ups), np.concatenate(objs), np.concatenate(counts))
 
 
 def concat_datasets(parts: list[HoiDataset]) -> HoiDataset:
@@ -206,7 +213,7 @@ def save_dataset(ds: HoiDataset, path: Path) -> None:
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
     np.savez_compressed(tmp, features=ds.features, mask=ds.mask, labels=ds.labels,
                         hands=ds.hands, cgr_probability=ds.cgr_probability,
-                        up_grasp=ds.up_grasp, object_grasp=ds.object_grasp,
+                        up_grasp=ds.up_grasp, object_grasp=ds.object_grasp, counts=ds.counts,
                         version=np.array(HOI_CACHE_VERSION))
     os.replace(tmp, path)
 
@@ -214,7 +221,8 @@ def save_dataset(ds: HoiDataset, path: Path) -> None:
 def load_dataset(path: Path) -> HoiDataset:
     with np.load(path, allow_pickle=False) as z:
         return HoiDataset(z["features"], z["mask"], z["labels"], z["hands"],
-                          z["cgr_probability"], z["up_grasp"], z["object_grasp"])
+                          z["cgr_probability"], z["up_grasp"], z["object_grasp"],
+                          z.get("counts"))
 
 
 OBJECT_SIGMA_M = 0.005  # training noise on the object centroid and extent
@@ -322,6 +330,7 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
     U = torch.from_numpy(ds.up_grasp)
     OBJ = torch.from_numpy(ds.object_grasp)
     Y = torch.from_numpy(ds.labels)
+    C = torch.from_numpy(ds.counts.astype(np.float32))
     W = torch.from_numpy(loss_weights(ds.labels, ds.hands, label_weights))
     t0 = time.monotonic()
     for epoch in range(epochs):
@@ -341,7 +350,9 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
                 x, u, o = reflect(x, u, o, gen)
             # a perceived cloud is partial: its centroid and extent are off by some mm
             o = o + torch.randn(o.shape, generator=gen) * OBJECT_SIGMA_M
-            logits = model(augment(x, m, gen, coord_sigma_m), m, u, o)
+            # the uncapped count thins with the kept contacts, as a sparser cloud's would
+            c = C[b] * m.sum(dim=1) / Mk[b].sum(dim=1).clamp(min=1)
+            logits = model(augment(x, m, gen, coord_sigma_m), m, u, o, c)
             loss = F.binary_cross_entropy_with_logits(logits, Y[b], weight=W[b])
             opt.zero_grad()
             loss.backward()
@@ -358,16 +369,20 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
 @torch.no_grad()
 def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
             up_grasp: np.ndarray, object_grasp: np.ndarray | None = None,
-            batch: int = 128) -> np.ndarray:
-    """beta for every candidate. Candidates are batched by contact count and each batch cut
-    to its longest contact set (the padding is masked out anyway): the cost follows the
-    contacts rather than the padded width. Attention costs |X|^2, so batches of 128 rather
-    than a request's whole 512 let the sparsely touching candidates run narrow (the model
-    stage 1.7x faster on service-like requests; per-call overhead dominates below 64)."""
+            contact_counts: np.ndarray | None = None, batch: int = 128) -> np.ndarray:
+    """beta for every candidate (``contact_counts``: |X| before the cut to M, as
+    `HoiBatch.counts`; a model with ``uncapped_count`` refuses to run without). Candidates
+    are batched by contact count and each batch cut to its longest contact set (the padding
+    is masked out anyway): the cost follows the contacts rather than the padded width.
+    Attention costs |X|^2, so batches of 128 rather than a request's whole 512 let the
+    sparsely touching candidates run narrow (the model stage 1.7x faster on service-like
+    requests; per-call overhead dominates below 64)."""
     n = len(features)
     beta = np.zeros(n, np.float32)
     if n == 0:
         return beta
+    if model.config.uncapped_count and contact_counts is None:
+        raise ValueError("this decision model needs contact_counts (config.uncapped_count)")
     counts = mask.sum(axis=1)
     order = np.argsort(counts, kind="stable")
     for s in range(0, n, batch):
@@ -380,7 +395,9 @@ def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
                        torch.from_numpy(np.ascontiguousarray(m[:, :width])),
                        torch.from_numpy(np.ascontiguousarray(up_grasp[idx])),
                        None if object_grasp is None else
-                       torch.from_numpy(np.ascontiguousarray(object_grasp[idx])))
+                       torch.from_numpy(np.ascontiguousarray(object_grasp[idx])),
+                       None if contact_counts is None else
+                       torch.from_numpy(np.asarray(contact_counts)[idx].astype(np.float32)))
         beta[idx] = torch.sigmoid(logits).numpy()
     return beta
 
@@ -482,7 +499,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                            if config.object_context else ""),
         **provenance,
         "eval": {name: evaluate(predict(model, d.features, d.mask, d.up_grasp,
-                                        d.object_grasp), d)
+                                        d.object_grasp, d.counts), d)
                  for name, d in scored.items() if len(d)},
     }
     out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")

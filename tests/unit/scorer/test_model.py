@@ -157,6 +157,31 @@ def test_object_context_lets_the_model_use_where_the_object_sits() -> None:
         predict(model, test.features, test.mask, test.up_grasp)
 
 
+def test_uncapped_count_lets_the_model_see_contact_area_beyond_the_cut() -> None:
+    """Same 16 kept contacts, label decided by how many there were before the cut (20 or
+    200): the capped count cannot tell them apart, the uncapped one can -- and a model that
+    needs counts refuses to run without them."""
+    rng = np.random.default_rng(4)
+
+    def data(n: int) -> HoiDataset:
+        ds = _synthetic(n, rng)
+        large = rng.random(n) < 0.5
+        ds.counts = np.where(large, 200, 20).astype(np.int32)
+        ds.labels = large.astype(np.float32)
+        return ds
+
+    train, test = data(256), data(128)
+    accuracy = {}
+    for uncapped in (False, True):
+        model = train_model(train, epochs=8, batch=32, lr=3e-3,
+                            config=ModelConfig(uncapped_count=uncapped))
+        beta = predict(model, test.features, test.mask, test.up_grasp, None, test.counts)
+        accuracy[uncapped] = evaluate(beta, test)["toy"]["accuracy"]
+    assert accuracy[True] > 0.95 and accuracy[False] < 0.7
+    with pytest.raises(ValueError, match="contact_counts"):
+        predict(model, test.features, test.mask, test.up_grasp)
+
+
 def test_an_empty_hoi_scores_near_zero_whatever_the_object_context() -> None:
     torch.manual_seed(0)
     model = DecisionModel(ModelConfig(object_context=True)).eval()

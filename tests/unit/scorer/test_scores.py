@@ -65,7 +65,7 @@ def test_known_stable_box_grasp_scores_above_a_known_unstable_one(model) -> None
                           np.array([GRASPS[n]["width_m"] for n in ("stable", "unstable")]))
     hoi = extract_hoi(hand, T, q, frames, pts, nrm)
     assert (hoi.counts > 0).all()
-    beta = predict(model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp)
+    beta = predict(model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp, hoi.counts)
     assert beta[0] > 0.5 > beta[1], beta
 
 
@@ -79,7 +79,7 @@ def test_a_hand_far_from_the_object_has_no_contacts_and_scores_low(model) -> Non
                           np.array([GRASPS["stable"]["width_m"]] * 2))
     hoi = extract_hoi(hand, T, q, frames, pts, nrm)
     assert hoi.counts[0] > 0 and hoi.counts[1] == 0 and not hoi.mask[1].any()
-    beta = predict(model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp)
+    beta = predict(model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp, hoi.counts)
     assert beta[1] < 0.5 < beta[0], beta
 
 
@@ -90,7 +90,7 @@ def test_held_out_parallel_trials_are_ranked_well() -> None:
     assert len(records) >= 100
     ds = build_dataset(records)
     beta = predict(load_model(SERVED_WEIGHTS), ds.features, ds.mask, ds.up_grasp,
-                   ds.object_grasp)
+                   ds.object_grasp, ds.counts)
     assert roc_auc(beta, ds.labels) > 0.85
 
 
