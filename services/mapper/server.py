@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 import time
 
 import grpc
@@ -31,7 +30,7 @@ from services.mapper.core import (
     MapperOptions,
     map_grasps,
 )
-from services.runtime.config import ConfigError, env_float, env_int
+from services.runtime.config import env_int
 from services.runtime.errors import NotFoundError
 from services.runtime.interceptors import current_request_id
 from services.runtime.logs import get_logger
@@ -149,20 +148,8 @@ def encode_grasps(mapped: MappedGrasps, cgrs: CGRs,
     return out
 
 
-def configured_options() -> MapperOptions:
-    """The service's mapper options: the defaults, with ``ADAVLG_MAPPER_TABLE_MARGIN_M`` (how
-    far the hand's collision spheres may dip below the table plane; the spheres enclose the
-    links, boxes bulging by up to half their half-thickness, so a few mm still keep the real
-    fingers above it). Read once at start-up: a bad value stops the service, not a request."""
-    margin = env_float("ADAVLG_MAPPER_TABLE_MARGIN_M", MapperOptions.table_margin_m)
-    if not 0.0 <= margin <= 0.02:
-        raise ConfigError(f"ADAVLG_MAPPER_TABLE_MARGIN_M={margin} must lie in [0, 0.02] m")
-    return MapperOptions(table_margin_m=margin)
-
-
-def run_map(request: pb.MapRequest, base: MapperOptions | None = None) -> pb.MapResponse:
-    """Decode -> core -> encode; runs in a worker thread. ``base``: the service's options
-    (`configured_options`), of which a request may override the depths."""
+def run_map(request: pb.MapRequest) -> pb.MapResponse:
+    """Decode -> core -> encode; runs in a worker thread."""
     started = time.perf_counter()
     if not request.hand:
         raise InvalidArgumentError.single("hand", "required")
@@ -182,7 +169,7 @@ def run_map(request: pb.MapRequest, base: MapperOptions | None = None) -> pb.Map
     table = request.table_z_m if request.HasField("table_z_m") else None
     if table is not None and not np.isfinite(table):
         raise InvalidArgumentError.single("table_z_m", "must be finite")
-    options = dataclasses.replace(base or MapperOptions())
+    options = MapperOptions()
     if request.depths_m:
         depths = np.asarray(request.depths_m)
         if not np.isfinite(depths).all() or (depths < -0.05).any() or (depths > 0.2).any():
@@ -213,14 +200,11 @@ def run_map(request: pb.MapRequest, base: MapperOptions | None = None) -> pb.Map
 
 
 class MapperServicer(pb_grpc.MapperServiceServicer):
-    def __init__(self) -> None:
-        self.options = configured_options()
-
     async def Map(self, request: pb.MapRequest,
                   context: grpc.aio.ServicerContext) -> pb.MapResponse:
         # CPU-bound numpy work off the event loop so health checks stay responsive;
         # to_thread copies the context, so the request id follows into the worker.
-        return await asyncio.to_thread(run_map, request, self.options)
+        return await asyncio.to_thread(run_map, request)
 
     async def ListHands(self, request: pb.ListHandsRequest,
                         context: grpc.aio.ServicerContext) -> pb.ListHandsResponse:

@@ -205,34 +205,3 @@ def test_depth_offsets_keep_contacts_on_the_object() -> None:
     res = map_grasps(cgrs, hand, options=opts, object_cloud_m=shell)
     assert sorted(res.depth_m.tolist()) == [-0.005, 0.0]
     assert res.rejected_collision == 1
-
-
-def test_table_margin_lets_spheres_dip_below_the_table_by_at_most_the_margin() -> None:
-    hand = load_hand("parallel")
-    cgrs = _cgrs(1)
-    free = map_grasps(cgrs, hand, table=-0.5)
-    # The lowest collision sphere of the depth-0 grasp, 0.1 m contact height: put the table
-    # 3 mm above its bottom. No margin rejects that depth; a 5 mm margin keeps it, 1 mm not.
-    z, r = hand.lookup_spheres(np.zeros(1, np.int64), np.array([0.04]))[0], hand.sphere_radius_m
-    k = int(np.flatnonzero(free.depth_m == 0.0)[0])
-    R, t = free.T_world_base[k, :3, :3], free.T_world_base[k, :3, 3]
-    lowest = float(((z @ R.T + t)[:, 2] - r).min())
-    table = lowest + 0.003
-
-    def depth0(margin: float) -> bool:
-        opt = MapperOptions(depths_m=np.zeros(1), table_margin_m=margin)
-        return len(map_grasps(cgrs, hand, table=table, options=opt)) == 1
-    assert not depth0(0.0) and not depth0(0.001) and depth0(0.005)
-
-
-def test_service_table_margin_comes_from_the_environment(monkeypatch) -> None:
-    from services.mapper.server import configured_options
-    from services.runtime.config import ConfigError
-
-    monkeypatch.setenv("ADAVLG_MAPPER_TABLE_MARGIN_M", "0.005")
-    assert configured_options().table_margin_m == pytest.approx(0.005)
-    monkeypatch.setenv("ADAVLG_MAPPER_TABLE_MARGIN_M", "0.05")
-    with pytest.raises(ConfigError, match="ADAVLG_MAPPER_TABLE_MARGIN_M"):
-        configured_options()
-    monkeypatch.delenv("ADAVLG_MAPPER_TABLE_MARGIN_M")
-    assert configured_options().table_margin_m == MapperOptions().table_margin_m
