@@ -150,6 +150,12 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
         path = Path(os.environ.get("ADAVLG_SCORER_WEIGHTS") or SERVED_WEIGHTS)
         weights = (f"{path.name}@{hashlib.sha256(path.read_bytes()).hexdigest()[:12]}"
                    if path.is_file() else str(path))
+    from services.gateway.orchestrator import ROBUST_TOP
+    from services.runtime.config import env_int
+
+    # the gateway's robust re-ranking (how many leading candidates it re-scores at shifted
+    # poses); a stack already running is assumed to have been started with the same setting
+    robust_top = env_int("ADAVLG_GATEWAY_ROBUST_TOP", ROBUST_TOP)
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -166,6 +172,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                 summary["ranking"] = args.ranking
                 if weights:
                     summary["scorer_weights"] = weights
+                    summary["robust_top"] = robust_top
                 rows.append(summary)
     key = ("hand", "level", "split", "mode", "ranking")
     previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
@@ -180,6 +187,9 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
         for split in sorted({r["split"] for r in result["rows"] if r["ranking"] == ranking}):
             sub = [r for r in result["rows"] if (r["ranking"], r["split"]) == (ranking, split)]
             models = sorted({r.get("scorer_weights", "") for r in sub} - {""})
+            robust = sorted({r.get("robust_top", 0) for r in sub} - {0})
+            models += [f"top {', '.join(map(str, robust))} re-ranked by mean beta at shifted "
+                       "poses"] if robust else []
             by = f" (model {', '.join(models)})" if models else (
                 "" if ranking == "cgr_type_prior" else " (an earlier model)")
             tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "

@@ -102,3 +102,27 @@ def group_by_instance(candidate_instances: np.ndarray, known: set[int],
     inst = np.where(np.isin(candidate_instances, list(known)), candidate_instances,
                     UNKNOWN_INSTANCE)
     return {int(i): np.flatnonzero(inst == i) for i in np.unique(inst)}
+
+
+def axis_shifts_m(step_m: float) -> np.ndarray:
+    """[6, 3]: +-step_m along world x, y and z (m)."""
+    return np.concatenate([np.eye(3), -np.eye(3)]) * step_m
+
+
+def shifted_grasps(grasps: list[types_pb2.HandGrasp], shifts_m: np.ndarray,
+                   ) -> list[types_pb2.HandGrasp]:
+    """Copies of every grasp with its base pose (and pre-grasp) moved by each world-frame
+    shift in ``shifts_m`` [S, 3] (m): grasp-major, S copies per grasp. Joints, type and
+    width are kept, so a scorer judges the same grasp a few mm off, as perception or the
+    robot's own pose error would place it."""
+    out = []
+    for g in grasps:
+        for dx, dy, dz in np.asarray(shifts_m, np.float64):
+            c = types_pb2.HandGrasp()
+            c.CopyFrom(g)
+            for pose in (c.base_pose, c.pregrasp_pose):
+                pose.position_m.x += dx
+                pose.position_m.y += dy
+                pose.position_m.z += dz
+            out.append(c)
+    return out

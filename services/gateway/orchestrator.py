@@ -28,6 +28,10 @@ _MODE_LATER = {
 }
 
 
+# Robust re-ranking defaults (see GraspPlanner): off until validation clutter says otherwise
+# (docs/results/robust_ranking.md).
+ROBUST_TOP = 0
+ROBUST_STEP_M = 0.003
 TYPE_PRIORS_PATH = Path(__file__).with_name("type_priors.json")
 
 
@@ -64,6 +68,11 @@ class GraspPlanner:
         self.scorer_ranking = env_str("ADAVLG_GATEWAY_SCORER_RANKING", "scorer_type_prior")
         self.candidate_pool = env_int("ADAVLG_GATEWAY_CANDIDATE_POOL", 512)
         self.default_candidates = env_int("ADAVLG_GATEWAY_MAX_GRASPS", 64)
+        # Robust re-ranking: the first `robust_top` candidates are scored again at their base
+        # pose shifted by +-robust_step_m along world x, y, z and re-ordered by the mean beta
+        # (a grasp whose neighbourhood also holds survives perception and execution error).
+        self.robust_top = env_int("ADAVLG_GATEWAY_ROBUST_TOP", ROBUST_TOP)
+        self.robust_step_m = env_float("ADAVLG_GATEWAY_ROBUST_STEP_M", ROBUST_STEP_M)
 
     @staticmethod
     def metadata() -> tuple[tuple[str, str], ...]:
@@ -184,40 +193,68 @@ class GraspPlanner:
 
         Candidates are scored per instance against that instance's geometry in ``objects``
         (one Score call each, concurrently), the rest against ``obj``. The mapper already
-        returns candidates by CGR probability, so the fallback keeps them.
+        returns candidates by CGR probability, so the fallback keeps them. With ``robust_top``,
+        the leading candidates are then re-ordered among themselves by their mean beta over
+        the pose and its small shifts (their score becomes that mean).
         """
         objects = objects or {}
-        groups = compose.group_by_instance(
-            np.array([g.source.instance_id for g in grasps], np.int64), set(objects))
-        timeout = min(deadline.remaining(), self.scorer_budget_s)
         try:
-            answers = await asyncio.gather(*(
-                self.backends.scorer.Score(
-                    scorer_pb2.ScoreRequest(hand=hand, object=objects.get(inst, obj),
-                                            candidates=[grasps[i] for i in idx]),
-                    timeout=timeout, metadata=self.metadata())
-                for inst, idx in groups.items()))
+            beta, contacts = await self._score(hand, obj, grasps, deadline, objects)
         except grpc.aio.AioRpcError as exc:
             if exc.code() in (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
                               grpc.StatusCode.DEADLINE_EXCEEDED):
                 return self._rank_without_scorer(hand, grasps)
             raise
+        for g, b, c in zip(grasps, beta, contacts, strict=True):
+            g.score = float(b)
+            g.contact_count = int(c)
+        priors = self.type_priors.get(hand) if self.scorer_ranking == "scorer_type_prior" else None
+        ranking = types_pb2.RANKING_SCORER_TYPE_PRIOR if priors else types_pb2.RANKING_SCORER
+
+        def key(g: types_pb2.HandGrasp) -> tuple[bool, float]:
+            # beta says whether a grasp holds under perturbation (and saturates near 1 for
+            # many); the type prior how often grasps of its type survived the whole lift in
+            # clutter. Stable grasps (beta > 0.5) lead either way.
+            return g.score <= 0.5, -g.score * (priors.get(g.grasp_type, 0.5) if priors else 1.0)
+
+        grasps.sort(key=key)
+        top = grasps[:self.robust_top]
+        if top:
+            shifts = compose.axis_shifts_m(self.robust_step_m)
+            try:
+                shifted, _ = await self._score(hand, obj, compose.shifted_grasps(top, shifts),
+                                               deadline, objects)
+            except grpc.aio.AioRpcError as exc:
+                if exc.code() not in (grpc.StatusCode.UNAVAILABLE,
+                                      grpc.StatusCode.DEADLINE_EXCEEDED):
+                    raise
+                return ranking, grasps  # point beta: still a scorer ranking
+            mean = (np.array([g.score for g in top]) + shifted.reshape(len(top), -1).sum(1)) / (
+                1 + len(shifts))
+            for g, b in zip(top, mean, strict=True):
+                g.score = float(b)
+            grasps[:len(top)] = sorted(top, key=key)
+        return ranking, grasps
+
+    async def _score(self, hand: str, obj: types_pb2.ObjectGeometry,
+                     grasps: list[types_pb2.HandGrasp], deadline: Deadline,
+                     objects: dict[int, types_pb2.ObjectGeometry],
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """beta and contact count per candidate (request order), each instance's candidates
+        scored against that instance's geometry (one Score call each, concurrently)."""
+        groups = compose.group_by_instance(
+            np.array([g.source.instance_id for g in grasps], np.int64), set(objects))
+        timeout = min(deadline.remaining(), self.scorer_budget_s)
+        answers = await asyncio.gather(*(
+            self.backends.scorer.Score(
+                scorer_pb2.ScoreRequest(hand=hand, object=objects.get(inst, obj),
+                                        candidates=[grasps[i] for i in idx]),
+                timeout=timeout, metadata=self.metadata())
+            for inst, idx in groups.items()))
         beta = np.zeros(len(grasps), np.float32)
         contacts = np.zeros(len(grasps), np.int64)
         for idx, scored in zip(groups.values(), answers, strict=True):
             beta[idx] = from_ndarray(scored.stability, "scorer.stability", shape=(len(idx),))
             contacts[idx] = from_ndarray(scored.contact_counts, "scorer.contact_counts",
                                          shape=(len(idx),))
-        for g, b, c in zip(grasps, beta, contacts, strict=True):
-            g.score = float(b)
-            g.contact_count = int(c)
-        priors = self.type_priors.get(hand) if self.scorer_ranking == "scorer_type_prior" else None
-        if priors:
-            # beta says whether a grasp holds under perturbation (and saturates near 1 for
-            # many); the type prior how often grasps of its type survived the whole lift in
-            # clutter. Stable grasps still lead.
-            grasps.sort(key=lambda g: (g.score <= 0.5, -g.score * priors.get(g.grasp_type, 0.5)))
-            return types_pb2.RANKING_SCORER_TYPE_PRIOR, grasps
-        # Stable grasps (beta > 0.5) first, each group by beta.
-        grasps.sort(key=lambda g: (g.score <= 0.5, -g.score))
-        return types_pb2.RANKING_SCORER, grasps
+        return beta, contacts

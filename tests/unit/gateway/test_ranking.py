@@ -116,3 +116,45 @@ def test_every_candidate_is_scored_against_its_own_instance_in_clutter() -> None
 def test_candidates_on_unknown_instances_fall_back_to_the_interface_object() -> None:
     groups = group_by_instance(np.array([3, 0, 5, 3, 8]), {3, 5})
     assert {k: v.tolist() for k, v in groups.items()} == {0: [1, 4], 3: [0, 3], 5: [2]}
+
+
+class _PeakScorer:
+    """beta 0.99 exactly at x = 0 and 0.2 a few mm off it; 0.9 anywhere near x = 0.1 m."""
+
+    def __init__(self) -> None:
+        self.sizes: list[int] = []
+
+    async def Score(self, request: scorer_pb2.ScoreRequest, **_: object,
+                    ) -> scorer_pb2.ScoreResponse:
+        self.sizes.append(len(request.candidates))
+        p = np.array([[c.base_pose.position_m.x, c.base_pose.position_m.y,
+                       c.base_pose.position_m.z] for c in request.candidates])
+        peak = np.linalg.norm(p, axis=1) < 1e-4
+        beta = np.where(p[:, 0] > 0.05, 0.9, np.where(peak, 0.99, 0.2)).astype(np.float32)
+        return scorer_pb2.ScoreResponse(
+            stability=to_ndarray(beta),
+            contact_counts=to_ndarray(np.full(len(beta), 5, np.int32)))
+
+
+def test_robust_reranking_prefers_a_grasp_whose_neighbourhood_also_holds() -> None:
+    grasps = [types_pb2.HandGrasp(hand="dh3", grasp_type="pose1"),
+              types_pb2.HandGrasp(hand="dh3", grasp_type="pose2"),
+              types_pb2.HandGrasp(hand="dh3", grasp_type="pose3")]
+    grasps[1].base_pose.position_m.x = 0.1
+    grasps[2].base_pose.position_m.x = -0.3  # 0.2 everywhere: ranks last, outside the top 2
+    scorer = _PeakScorer()
+    planner = GraspPlanner(SimpleNamespace(scorer=scorer))  # type: ignore[arg-type]
+    planner.scorer_ranking = "scorer"
+    _, point = asyncio.run(planner._rank("dh3", types_pb2.ObjectGeometry(),
+                                         [types_pb2.HandGrasp.FromString(
+                                             g.SerializeToString()) for g in grasps],
+                                         Deadline(5.0)))
+    assert [g.grasp_type for g in point] == ["pose1", "pose2", "pose3"]
+    planner.robust_top, planner.robust_step_m = 2, 0.003
+    _, robust = asyncio.run(planner._rank("dh3", types_pb2.ObjectGeometry(), grasps,
+                                          Deadline(5.0)))
+    assert [g.grasp_type for g in robust] == ["pose2", "pose1", "pose3"]
+    assert [round(g.score, 3) for g in robust] == [0.9, round((0.99 + 6 * 0.2) / 7, 3), 0.2]
+    assert scorer.sizes[-1] == 2 * 6  # the shifted copies of the top 2 only
+    # the shifted copies never reach the client: the poses it gets are the planned ones
+    assert robust[1].base_pose.position_m.x == 0.0 and robust[0].base_pose.position_m.x == 0.1
