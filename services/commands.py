@@ -343,7 +343,16 @@ def cmd_scorer_replay(args: argparse.Namespace) -> int:
     """Label repeatability: the ceiling on any scorer's accuracy against these labels."""
     from services.scorer.datagen import label_agreement
 
-    jitters = [(0.0, 0.0), (args.jitter_mm / 1000, args.jitter_deg)]
+    try:
+        mm = [float(x) for x in args.jitter_mm.split(",")]
+        deg = [float(x) for x in args.jitter_deg.split(",")]
+    except ValueError as exc:
+        raise SystemExit(f"--jitter-mm / --jitter-deg: {exc}") from exc
+    if len(deg) == 1:
+        deg *= len(mm)
+    if len(deg) != len(mm) or min(mm + deg) < 0:
+        raise SystemExit("--jitter-deg: give one angle, or one per --jitter-mm, all ≥ 0")
+    jitters = [(0.0, 0.0)] + [(m / 1000, d) for m, d in zip(mm, deg, strict=True)]
     rows = label_agreement(Path(args.data), jitters, args.workers)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -451,8 +460,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     r = ss.add_parser("replay", help="how often the recorded labels repeat: every trial of a "
                                      "split run again, exactly and with a small pose jitter")
     r.add_argument("--data", default=f"{TRIALS_ROOT}/heldout")
-    r.add_argument("--jitter-mm", type=float, default=0.5)
-    r.add_argument("--jitter-deg", type=float, default=1.0)
+    r.add_argument("--jitter-mm", default="0.5",
+                   help="comma list of jitter sizes (mm), one replay of every trial each")
+    r.add_argument("--jitter-deg", default="1.0",
+                   help="comma list of jitter angles (degrees), one per --jitter-mm (or one "
+                        "for all)")
     r.add_argument("--workers", type=int, default=2, help="local processes")
     r.add_argument("--out", default="docs/results/scorer_labels_repeat_v2.json")
     r.set_defaults(func=cmd_scorer_replay)

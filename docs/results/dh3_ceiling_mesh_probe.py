@@ -1,0 +1,59 @@
+"""dh3-only probe (docs/results/dh3_ceiling.md): does the complete object surface instead of
+the rendered cloud let the decision model fit or generalise better on dh3?
+
+Same recipe as the capacity probe (`scorer train --hands dh3 --epochs 40 --object-context
+--label-weights natural --coord-noise-m 0.002 --contact-dropout 0.3`), on the dh3 trials of
+the three single-object training roots; the training and validation HOI are computed against
+``object_cloud(..., source="mesh")``. Run from the repository root:
+``python docs/results/dh3_ceiling_mesh_probe.py [mesh|rendered]``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+import services.scorer.train as train_lib
+from services.scorer.model import ModelConfig
+
+ROOTS = ["data/scorer/v2/train", "data/scorer/v2/train_rendered",
+         "data/scorer/v2/train_dh3_seed3"]
+
+
+def mesh_cloud(key: tuple) -> tuple:
+    kind, seed, pos, quat, _neighbours = key
+    return train_lib.object_cloud(kind, seed, pos, quat, source="mesh")
+
+
+def dh3_dataset(roots: list[str], cache: Path) -> train_lib.HoiDataset:
+    if cache.is_file():
+        return train_lib.load_dataset(cache)
+    records = [r for root in roots for r in train_lib.load_records(Path(root))
+               if r["hand"] == "dh3"]
+    ds = train_lib.build_dataset(records)
+    train_lib.save_dataset(ds, cache)
+    return ds
+
+
+def main(variant: str) -> None:
+    if variant == "mesh":  # build_dataset's worker processes fork with this in place
+        train_lib._group_cloud = mesh_cloud
+    elif variant != "rendered":
+        raise SystemExit(f"variant '{variant}': expected mesh or rendered")
+    out = Path(f"/tmp/dh3_probe_{variant}")
+    out.mkdir(parents=True, exist_ok=True)
+    train = dh3_dataset(ROOTS, out / "train.npz")
+    val = dh3_dataset(["data/scorer/v2/validation"], out / "validation.npz")
+    torch.set_num_threads(1)
+    card = train_lib.train_with_card(
+        train, ["dh3"], out / "model.pt", ModelConfig(object_context=True), epochs=40, lr=3e-3,
+        evals={"validation": val}, provenance={}, coord_sigma_m=0.002, contact_dropout=0.3,
+        label_weights="natural")
+    print(json.dumps({name: rows["dh3"] for name, rows in card["eval"].items()}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "mesh")
