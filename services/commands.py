@@ -130,7 +130,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
 
     Rows of other rankings already in ``out`` are kept, so one file holds the comparison."""
     from adavlg.client import GraspClient
-    from services.runtime.config import gateway_http_url, service_addr
+    from services.gateway.orchestrator import ROBUST_TOP
+    from services.runtime.config import env_int, gateway_http_url, service_addr
     from services.stack import running_stack
     from sim_harness.loop import run_clutter_bench, table_markdown
 
@@ -150,9 +151,6 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
         path = Path(os.environ.get("ADAVLG_SCORER_WEIGHTS") or SERVED_WEIGHTS)
         weights = (f"{path.name}@{hashlib.sha256(path.read_bytes()).hexdigest()[:12]}"
                    if path.is_file() else str(path))
-    from services.gateway.orchestrator import ROBUST_TOP
-    from services.runtime.config import env_int
-
     # the gateway's robust re-ranking (how many leading candidates it re-scores at shifted
     # poses); a stack already running is assumed to have been started with the same setting
     robust_top = env_int("ADAVLG_GATEWAY_ROBUST_TOP", ROBUST_TOP)

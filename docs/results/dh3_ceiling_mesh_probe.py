@@ -23,30 +23,23 @@ ROOTS = ["data/scorer/v2/train", "data/scorer/v2/train_rendered",
          "data/scorer/v2/train_dh3_seed3"]
 
 
-def mesh_cloud(key: tuple) -> tuple:
-    kind, seed, pos, quat, _neighbours = key
-    return train_lib.object_cloud(kind, seed, pos, quat, source="mesh")
-
-
-def dh3_dataset(roots: list[str], cache: Path) -> train_lib.HoiDataset:
+def dh3_dataset(roots: list[str], cache: Path, source: str) -> train_lib.HoiDataset:
     if cache.is_file():
         return train_lib.load_dataset(cache)
     records = [r for root in roots for r in train_lib.load_records(Path(root))
                if r["hand"] == "dh3"]
-    ds = train_lib.build_dataset(records)
+    ds = train_lib.build_dataset(records, source=source)
     train_lib.save_dataset(ds, cache)
     return ds
 
 
 def main(variant: str) -> None:
-    if variant == "mesh":  # build_dataset's worker processes fork with this in place
-        train_lib._group_cloud = mesh_cloud
-    elif variant != "rendered":
+    if variant not in ("mesh", "rendered"):
         raise SystemExit(f"variant '{variant}': expected mesh or rendered")
     out = Path(f"/tmp/dh3_probe_{variant}")
     out.mkdir(parents=True, exist_ok=True)
-    train = dh3_dataset(ROOTS, out / "train.npz")
-    val = dh3_dataset(["data/scorer/v2/validation"], out / "validation.npz")
+    train = dh3_dataset(ROOTS, out / "train.npz", variant)
+    val = dh3_dataset(["data/scorer/v2/validation"], out / "validation.npz", variant)
     torch.set_num_threads(1)
     card = train_lib.train_with_card(
         train, ["dh3"], out / "model.pt", ModelConfig(object_context=True), epochs=40, lr=3e-3,

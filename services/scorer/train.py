@@ -132,15 +132,19 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
     return np.asarray(pts), np.asarray(mesh.face_normals[faces])
 
 
-def _group_cloud(key: tuple) -> tuple[np.ndarray, np.ndarray]:
+def _group_cloud(key: tuple, source: str = OBJECT_CLOUD) -> tuple[np.ndarray, np.ndarray]:
     kind, seed, pos, quat, neighbours = key
-    return object_cloud(kind, seed, pos, quat, neighbours=json.loads(neighbours))
+    return object_cloud(kind, seed, pos, quat, source=source,
+                        neighbours=json.loads(neighbours))
 
 
-def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset:
-    """The HOI of every record. The object clouds (rendered: ~0.15 s per object pose) are
-    made by ``workers`` processes; progress goes to stderr."""
+def build_dataset(records: list[dict[str, Any]], workers: int = 2,
+                  source: str = OBJECT_CLOUD) -> HoiDataset:
+    """The HOI of every record against its object cloud from ``source`` (see
+    `object_cloud`). The clouds (rendered: ~0.15 s per object pose) are made by ``workers``
+    processes; progress goes to stderr."""
     from concurrent.futures import ProcessPoolExecutor
+    from functools import partial
 
     from services.hands.registry import load_hand
 
@@ -149,8 +153,8 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2) -> HoiDataset
     scenes = list(dict.fromkeys(key[1:] for key in groups))
     made: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
     with ProcessPoolExecutor(max(1, workers)) as pool:
-        for i, (key, cloud) in enumerate(zip(scenes, pool.map(_group_cloud, scenes,
-                                                              chunksize=8), strict=True)):
+        clouds_made = pool.map(partial(_group_cloud, source=source), scenes, chunksize=8)
+        for i, (key, cloud) in enumerate(zip(scenes, clouds_made, strict=True)):
             made[key] = cloud
             if (i + 1) % 100 == 0 or i + 1 == len(scenes):
                 print(f"\r  object clouds {i + 1}/{len(scenes)}", end="", file=sys.stderr,
