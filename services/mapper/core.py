@@ -100,6 +100,12 @@ class MapperOptions:
     # The preshape is the same type's table entry this much wider (capped at its range): the
     # hand approaches open just enough and closes along its own synergy.
     preshape_extra_width_m: float = 0.03
+    # Low objects: besides the fixed depths, each candidate also gets the deepest depth at
+    # which its lowest finger (closed or open) still clears the table by this much, when that
+    # depth falls between the fixed ones. Fixed 1-2.5 cm steps skip it, and for an object
+    # 1-2 cm tall it is often the only depth whose fingertips reach the object without
+    # touching the table. None: fixed depths only.
+    table_skim_clearance_m: float | None = 0.001
 
 
 @dataclass
@@ -328,6 +334,31 @@ def _invert_rigid(T: np.ndarray) -> np.ndarray:
     return out
 
 
+def _table_skim_depth(hand: HandModel, t: int, widths_m: tuple[np.ndarray, ...],
+                      R_world_base: np.ndarray, p_world_base: np.ndarray, approach: np.ndarray,
+                      plane: np.ndarray, depths_m: np.ndarray, clearance_m: float) -> np.ndarray:
+    """[n] the deepest depth (m) at which every collision sphere of type ``t`` at each of
+    ``widths_m`` (closed, open) clears the table plane by ``clearance_m``, for candidates at
+    depth 0 given by (R_world_base, p_world_base); NaN where it is not strictly between the
+    fixed ``depths_m`` (1 mm from each), or the approach does not descend toward the table.
+
+    The hand moves rigidly along the approach, so its lowest sphere decides: clearance at
+    depth d = lowest(0) + d (v_a . n), solved for d in closed form."""
+    n_up = plane[:3]
+    lowest = np.full(len(p_world_base), np.inf)
+    for width in widths_m:
+        c_base = hand.lookup_spheres(np.full(len(width), t), width)  # [n, S, 3]
+        h = np.einsum("nsj,nij,i->ns", c_base, R_world_base, n_up) + (
+            p_world_base @ n_up + plane[3])[:, None]
+        lowest = np.minimum(lowest, (h - hand.sphere_radius_m[None]).min(axis=1))
+    descent = approach @ n_up  # < 0: deeper moves the hand toward the table
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.where(descent < -1e-3, (lowest - clearance_m) / -descent, np.nan)
+    inside = (d > depths_m.min()) & (d < depths_m.max()) & (
+        np.abs(d[:, None] - depths_m[None]).min(axis=1, initial=np.inf) > 1e-3)
+    return np.where(inside, d, np.nan)
+
+
 def map_grasps(
     cgrs: CGRs,
     hand: HandModel,
@@ -412,9 +443,17 @@ def map_grasps(
         shift = depths[None, :, None] * va[idx][:, None, :]  # [n, D, 3] (+d along v_a)
         w_open = np.minimum(w[idx] + opt.preshape_extra_width_m, ranges[t, 1])
         q_open, _ = hand.lookup(np.full(idx.size, t), w_open)
-        ok = np.ones((idx.size, n_depth), dtype=bool)
+        depth = np.broadcast_to(depths, (idx.size, n_depth))  # [n, D] per candidate
+        R = T_w_b0[:, :3, :3].astype(np.float32)
+        if check_table and opt.table_skim_clearance_m is not None:
+            depth = np.concatenate([depth, _table_skim_depth(
+                hand, t, (w[idx], w_open), R, T_w_b0[:, :3, 3], va[idx], plane, depths,
+                opt.table_margin_m + opt.table_skim_clearance_m)[:, None]], axis=1)
+            shift = depth[:, :, None] * va[idx][:, None, :]
+        n_col = depth.shape[1]
+        ok = np.isfinite(depth)
+        shift = np.nan_to_num(shift)
         if field_ is not None or check_table:
-            R = T_w_b0[:, :3, :3].astype(np.float32)
             # Both the closed grasp and the open preshape (in which the hand arrives) at the
             # grasp pose must clear the table and the scene.
             # The closed grasp touches the object by design, hence the margin; the open hand
@@ -445,12 +484,15 @@ def map_grasps(
                 object_field.distance(c2.astype(np.float32)) < opt.surface_tolerance_m)
             # Deeper offsets are the paper's: power grasps wrap the object and their contacts
             # legitimately leave p_c's surface patch. Only the shallower ones are checked.
-            ok &= on_surface | (depths >= 0)[None, :]
-        rejected_coll += int((~ok).sum())
+            ok &= on_surface | (depth >= 0)
+        skim = np.isfinite(depth[:, n_depth:]).sum()  # extra candidates: counted as generated
+        generated += int(skim)
+        rejected_coll += int((~ok).sum()) - (int(ok[:, n_depth:].size) - int(skim))
         ci, di = np.nonzero(ok)
-        T = np.repeat(T_w_b0[:, None], n_depth, axis=1)
+        T = np.repeat(T_w_b0[:, None], n_col, axis=1)
         T[:, :, :3, 3] += shift
-        parts.append((idx[ci], np.full(ci.size, t), depths[di], T[ci, di], q[ci], q_open[ci]))
+        parts.append((idx[ci], np.full(ci.size, t), depth[ci, di], T[ci, di], q[ci],
+                      q_open[ci]))
 
     if parts:
         cgr_i, type_i, depth_m, T_sel, q_sel, q_open_sel = (
