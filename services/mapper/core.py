@@ -106,6 +106,9 @@ class MapperOptions:
     # 1-2 cm tall it is often the only depth whose fingertips reach the object without
     # touching the table. None: fixed depths only.
     table_skim_clearance_m: float | None = 0.001
+    # ... and only for a (CGR, type) none of whose fixed depths survives every check, so
+    # objects the fixed depths already serve keep their candidates unchanged.
+    table_skim_fallback_only: bool = True
 
 
 @dataclass
@@ -485,6 +488,11 @@ def map_grasps(
             # Deeper offsets are the paper's: power grasps wrap the object and their contacts
             # legitimately leave p_c's surface patch. Only the shallower ones are checked.
             ok &= on_surface | (depth >= 0)
+        if opt.table_skim_fallback_only and n_col > n_depth:
+            # Only where no fixed depth of the row survived: the object is too low for them.
+            served = ok[:, :n_depth].any(axis=1)
+            ok[served, n_depth:] = False
+            depth[served, n_depth:] = np.nan
         skim = np.isfinite(depth[:, n_depth:]).sum()  # extra candidates: counted as generated
         generated += int(skim)
         rejected_coll += int((~ok).sum()) - (int(ok[:, n_depth:].size) - int(skim))

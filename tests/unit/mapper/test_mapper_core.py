@@ -205,3 +205,49 @@ def test_depth_offsets_keep_contacts_on_the_object() -> None:
     res = map_grasps(cgrs, hand, options=opts, object_cloud_m=shell)
     assert sorted(res.depth_m.tolist()) == [-0.005, 0.0]
     assert res.rejected_collision == 1
+
+
+def test_table_skim_depth_is_the_deepest_that_clears_the_table() -> None:
+    """A pinch of a low object from above: the fixed depths either hit the table or leave the
+    fingers high; the extra depth puts the lowest sphere 1 mm above the table, no lower."""
+    hand = load_hand("dh3")
+    cgrs = CGRs(np.array([[-0.01, 0.0, 0.015]]), np.array([[0.0, 0.0, -1.0]]),
+                np.array([[1.0, 0.0, 0.0]]), np.array([0.02]), np.array([1.0]))
+    depths = np.array([-0.02, 0.0, 0.02, 0.04])
+    fixed = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
+        depths_m=depths, table_skim_clearance_m=None))
+    skim = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
+        depths_m=depths, table_skim_fallback_only=False))
+    extra = ~np.isin(skim.depth_m, depths)
+    assert extra.sum() == len(set(skim.grasp_type_index[extra].tolist())) >= 1
+    assert len(skim) == len(fixed) + extra.sum()
+    for k in np.flatnonzero(extra):
+        t, d = int(skim.grasp_type_index[k]), float(skim.depth_m[k])
+        assert depths.min() < d < depths.max()
+        lowest = np.inf
+        w_open = min(0.02 + MapperOptions().preshape_extra_width_m, hand.width_ranges_m[t, 1])
+        for width in (0.02, w_open):
+            c_base = hand.lookup_spheres(np.array([t]), np.array([width]))[0]
+            c_w = c_base @ skim.T_world_base[k, :3, :3].T + skim.T_world_base[k, :3, 3]
+            lowest = min(lowest, float((c_w[:, 2] - hand.sphere_radius_m).min()))
+        assert lowest == pytest.approx(0.001, abs=1e-4)
+        # every fixed depth deeper than it reaches the table for this type
+        deeper = fixed.depth_m[fixed.grasp_type_index == t]
+        assert (deeper < d).all()
+
+
+def test_table_skim_depth_only_where_no_fixed_depth_survives() -> None:
+    """By default the extra depth is a fallback: a grasp type that keeps a fixed-depth
+    candidate gets no skim candidate; with the fallback off, every type can."""
+    hand = load_hand("dh3")
+    cgrs = CGRs(np.array([[-0.01, 0.0, 0.015]]), np.array([[0.0, 0.0, -1.0]]),
+                np.array([[1.0, 0.0, 0.0]]), np.array([0.02]), np.array([1.0]))
+    depths = np.array([-0.02, 0.0, 0.02, 0.04])
+    every = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
+        depths_m=depths, table_skim_fallback_only=False))
+    fallback = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(depths_m=depths))
+    extra = ~np.isin(fallback.depth_m, depths)
+    served = set(fallback.grasp_type_index[~extra].tolist())
+    assert served, "the fixed depths keep some candidate for this CGR"
+    assert not set(fallback.grasp_type_index[extra].tolist()) & served
+    assert (~np.isin(every.depth_m, depths)).sum() > extra.sum()
