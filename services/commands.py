@@ -131,7 +131,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     Rows of other rankings already in ``out`` are kept, so one file holds the comparison."""
     from adavlg.client import GraspClient
     from services.gateway.orchestrator import ROBUST_TOP
-    from services.runtime.config import env_int, gateway_http_url, service_addr
+    from services.mapper.server import TABLE_SKIM
+    from services.runtime.config import env_int, env_str, gateway_http_url, service_addr
     from services.stack import running_stack
     from sim_harness.loop import run_clutter_bench, table_markdown
 
@@ -154,6 +155,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     # the gateway's robust re-ranking (how many leading candidates it re-scores at shifted
     # poses); a stack already running is assumed to have been started with the same setting
     robust_top = env_int("ADAVLG_GATEWAY_ROBUST_TOP", ROBUST_TOP)
+    # likewise the mapper's table-skimming depth for low objects
+    table_skim = env_str("ADAVLG_MAPPER_TABLE_SKIM", TABLE_SKIM)
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -171,6 +174,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                 if weights:
                     summary["scorer_weights"] = weights
                     summary["robust_top"] = robust_top
+                summary["table_skim"] = table_skim
                 rows.append(summary)
     key = ("hand", "level", "split", "mode", "ranking")
     previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
@@ -188,6 +192,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
             robust = sorted({r.get("robust_top", 0) for r in sub} - {0})
             models += [f"top {', '.join(map(str, robust))} re-ranked by mean beta at shifted "
                        "poses"] if robust else []
+            skims = sorted({r.get("table_skim", "off") for r in sub} - {"off"})
+            models += [f"mapper table-skim depth: {', '.join(skims)}"] if skims else []
             by = f" (model {', '.join(models)})" if models else (
                 "" if ranking == "cgr_type_prior" else " (an earlier model)")
             tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "

@@ -104,8 +104,9 @@ class MapperOptions:
     # which its lowest finger (closed or open) still clears the table by this much, when that
     # depth falls between the fixed ones. Fixed 1-2.5 cm steps skip it, and for an object
     # 1-2 cm tall it is often the only depth whose fingertips reach the object without
-    # touching the table. None: fixed depths only.
-    table_skim_clearance_m: float | None = 0.001
+    # touching the table. None (default): fixed depths only; 0.001 m is the setting tried in
+    # validation clutter (`table_skim_options`, docs/results/table_skim_depth.md).
+    table_skim_clearance_m: float | None = None
     # ... and only for a (CGR, type) none of whose fixed depths survives every check, so
     # objects the fixed depths already serve keep their candidates unchanged.
     table_skim_fallback_only: bool = True
@@ -335,6 +336,20 @@ def _invert_rigid(T: np.ndarray) -> np.ndarray:
     out[:, :3, 3] = -np.einsum("nij,nj->ni", Rt, T[:, :3, 3])
     out[:, 3, 3] = 1.0
     return out
+
+
+TABLE_SKIM_MODES = ("off", "fallback", "all")
+TABLE_SKIM_CLEARANCE_M = 0.001
+
+
+def table_skim_options(mode: str) -> dict[str, float | bool | None]:
+    """`MapperOptions` fields for a table-skim mode: ``off`` (fixed depths only),
+    ``fallback`` (the skim depth where no fixed depth of a (CGR, type) survives) or ``all``.
+    Raises ValueError naming the accepted modes."""
+    if mode not in TABLE_SKIM_MODES:
+        raise ValueError(f"table skim mode '{mode}': expected one of {', '.join(TABLE_SKIM_MODES)}")
+    return {"table_skim_clearance_m": None if mode == "off" else TABLE_SKIM_CLEARANCE_M,
+            "table_skim_fallback_only": mode != "all"}
 
 
 def _table_skim_depth(hand: HandModel, t: int, widths_m: tuple[np.ndarray, ...],

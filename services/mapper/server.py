@@ -29,8 +29,9 @@ from services.mapper.core import (
     MapperInputError,
     MapperOptions,
     map_grasps,
+    table_skim_options,
 )
-from services.runtime.config import env_int
+from services.runtime.config import env_int, env_str
 from services.runtime.errors import NotFoundError
 from services.runtime.interceptors import current_request_id
 from services.runtime.logs import get_logger
@@ -38,6 +39,18 @@ from services.runtime.server import ServiceDefinition
 from services.taxonomy import feix_name
 
 _FLOATS = ("float32", "float64")
+# The table-skimming depth for low objects (core.table_skim_options): off until validation
+# clutter says otherwise (docs/results/table_skim_depth.md).
+TABLE_SKIM = "off"
+
+
+def table_skim() -> dict[str, float | bool | None]:
+    """The served table-skim setting, ``ADAVLG_MAPPER_TABLE_SKIM`` (off/fallback/all)."""
+    mode = env_str("ADAVLG_MAPPER_TABLE_SKIM", TABLE_SKIM)
+    try:
+        return table_skim_options(mode)
+    except ValueError as exc:
+        raise ValueError(f"ADAVLG_MAPPER_TABLE_SKIM: {exc}") from exc
 _log = get_logger("adavlg.mapper")
 
 
@@ -169,7 +182,7 @@ def run_map(request: pb.MapRequest) -> pb.MapResponse:
     table = request.table_z_m if request.HasField("table_z_m") else None
     if table is not None and not np.isfinite(table):
         raise InvalidArgumentError.single("table_z_m", "must be finite")
-    options = MapperOptions()
+    options = MapperOptions(**table_skim())
     if request.depths_m:
         depths = np.asarray(request.depths_m)
         if not np.isfinite(depths).all() or (depths < -0.05).any() or (depths > 0.2).any():
@@ -234,6 +247,7 @@ async def _preload() -> None:
                 model.lookup_spheres(np.zeros(1, np.int64), model.width_ranges_m[:1, 0])
             except Exception as exc:
                 _log.exception("hand failed to load", hand=name, error=str(exc))
+    table_skim()  # a bad setting stops the service at start, naming the variable
     await asyncio.to_thread(load_all)
 
 

@@ -13,6 +13,7 @@ from services.mapper.core import (
     MapperInputError,
     MapperOptions,
     SceneDistanceField,
+    table_skim_options,
 )
 from services.mapper.core import map_grasps as _map_grasps
 
@@ -215,9 +216,9 @@ def test_table_skim_depth_is_the_deepest_that_clears_the_table() -> None:
                 np.array([[1.0, 0.0, 0.0]]), np.array([0.02]), np.array([1.0]))
     depths = np.array([-0.02, 0.0, 0.02, 0.04])
     fixed = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
-        depths_m=depths, table_skim_clearance_m=None))
+        depths_m=depths, **table_skim_options("off")))
     skim = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
-        depths_m=depths, table_skim_fallback_only=False))
+        depths_m=depths, **table_skim_options("all")))
     extra = ~np.isin(skim.depth_m, depths)
     assert extra.sum() == len(set(skim.grasp_type_index[extra].tolist())) >= 1
     assert len(skim) == len(fixed) + extra.sum()
@@ -237,17 +238,20 @@ def test_table_skim_depth_is_the_deepest_that_clears_the_table() -> None:
 
 
 def test_table_skim_depth_only_where_no_fixed_depth_survives() -> None:
-    """By default the extra depth is a fallback: a grasp type that keeps a fixed-depth
-    candidate gets no skim candidate; with the fallback off, every type can."""
+    """In fallback mode a grasp type that keeps a fixed-depth candidate gets no skim
+    candidate; in mode "all" every type can; an unknown mode is refused by name."""
     hand = load_hand("dh3")
     cgrs = CGRs(np.array([[-0.01, 0.0, 0.015]]), np.array([[0.0, 0.0, -1.0]]),
                 np.array([[1.0, 0.0, 0.0]]), np.array([0.02]), np.array([1.0]))
     depths = np.array([-0.02, 0.0, 0.02, 0.04])
     every = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
-        depths_m=depths, table_skim_fallback_only=False))
-    fallback = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(depths_m=depths))
+        depths_m=depths, **table_skim_options("all")))
+    fallback = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
+        depths_m=depths, **table_skim_options("fallback")))
     extra = ~np.isin(fallback.depth_m, depths)
     served = set(fallback.grasp_type_index[~extra].tolist())
     assert served, "the fixed depths keep some candidate for this CGR"
     assert not set(fallback.grasp_type_index[extra].tolist()) & served
     assert (~np.isin(every.depth_m, depths)).sum() > extra.sum()
+    with pytest.raises(ValueError, match="fallback"):
+        table_skim_options("sometimes")
