@@ -5,7 +5,8 @@ Same recipe as the capacity probe (`scorer train --hands dh3 --epochs 40 --objec
 --label-weights natural --coord-noise-m 0.002 --contact-dropout 0.3`), on the dh3 trials of
 the three single-object training roots; the training and validation HOI are computed against
 ``object_cloud(..., source="mesh")``. Run from the repository root:
-``python docs/results/dh3_ceiling_mesh_probe.py [mesh|rendered]``.
+``python docs/results/dh3_ceiling_mesh_probe.py [mesh|rendered] [noise_m] [contact_dropout]``
+(defaults 0.002 and 0.3, the served recipe's).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def dh3_dataset(roots: list[str], cache: Path, source: str) -> train_lib.HoiData
     return ds
 
 
-def main(variant: str) -> None:
+def main(variant: str, coord_sigma_m: float = 0.002, contact_dropout: float = 0.3) -> None:
     if variant not in ("mesh", "rendered"):
         raise SystemExit(f"variant '{variant}': expected mesh or rendered")
     out = Path(f"/tmp/dh3_probe_{variant}")
@@ -42,11 +43,13 @@ def main(variant: str) -> None:
     val = dh3_dataset(["data/scorer/v2/validation"], out / "validation.npz", variant)
     torch.set_num_threads(1)
     card = train_lib.train_with_card(
-        train, ["dh3"], out / "model.pt", ModelConfig(object_context=True), epochs=40, lr=3e-3,
-        evals={"validation": val}, provenance={}, coord_sigma_m=0.002, contact_dropout=0.3,
+        train, ["dh3"], out / f"model_noise{coord_sigma_m}_drop{contact_dropout}.pt",
+        ModelConfig(object_context=True), epochs=40, lr=3e-3, evals={"validation": val},
+        provenance={}, coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout,
         label_weights="natural")
     print(json.dumps({name: rows["dh3"] for name, rows in card["eval"].items()}))
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "mesh")
+    args = sys.argv[1:]
+    main(args[0] if args else "mesh", *(float(a) for a in args[1:3]))
