@@ -39,6 +39,9 @@ class HoiBatch:
     # float32 [K, 6]: the object cloud's centroid (m) and its RMS extent along each axis (m),
     # in the grasp frame -- where the object's weight acts relative to the contacts
     object_grasp: np.ndarray
+    # float32 [K, M, 3] or None: each contact's hand point displacement (m, grasp frame) from
+    # q_full to the closing target (`extract_hoi`'s ``q_closing``)
+    closing: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.counts)
@@ -100,10 +103,12 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
                 T_base_grasp: np.ndarray, object_points_m: np.ndarray,
                 object_normals: np.ndarray, delta_d_m: float = DELTA_D_M,
                 max_contacts: int = 64, tree: cKDTree | None = None, workers: int = 1,
-                ) -> HoiBatch:
+                q_closing: np.ndarray | None = None) -> HoiBatch:
     """HOI of K candidates against one object cloud (world frame), in each candidate's grasp
     frame ``T_base_grasp`` (see `grasp_frames`); ``workers`` threads for the
-    nearest-neighbour queries."""
+    nearest-neighbour queries. With ``q_closing`` [K, n] (e.g. the squeeze target
+    q_full + (q_full - q_preshape) the harness closes toward), ``closing`` holds where each
+    contact's hand point goes from q_full to it."""
     T = np.asarray(T_world_base, np.float64)
     K = len(T)
     obj_p = np.asarray(object_points_m, np.float64)
@@ -114,8 +119,9 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     T_wg = T @ T_bg
     up = T_wg[:, 2, :3].astype(np.float32)  # R_world_grasp^T e_z: row 2 of R_world_grasp
     obj_g = object_in_grasp(T_wg, obj_p)
+    closing = None if q_closing is None else np.zeros((K, max_contacts, 3), np.float32)
     if K == 0 or len(obj_p) == 0:
-        return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g)
+        return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g, closing)
     # Bigger, unbalanced leaves: the queries are short-range and spatially coherent, so fewer
     # node visits beat tighter boxes (about 6 % faster here than the defaults).
     tree = tree or cKDTree(obj_p, leafsize=64, balanced_tree=False)
@@ -146,7 +152,7 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     dist, o_idx = tree.query(pts_w, k=1, distance_upper_bound=delta_d_m, workers=workers)
     hit = np.flatnonzero(np.isfinite(dist))
     if not len(hit):
-        return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g)
+        return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g, closing)
     k_idx, p_idx, o_hit, d_hit = k_all[hit], p_all[hit], o_idx[hit], dist[hit]
     # One pair per (candidate, object point): the nearest hand point that reached it. Pairs
     # are ordered by a fixed random rank of the object point, so the max_contacts kept are a
@@ -179,4 +185,9 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     nh = np.einsum("nij,nj->ni", T_gl[:, :, :3], hand.surface_normal_link[p_s])
     feats[k_s, slot] = np.concatenate([po, no, ph, nh], axis=1)
     mask[k_s, slot] = True
-    return HoiBatch(feats, mask, counts, up, obj_g)
+    if closing is not None:
+        T_gl2 = (np.linalg.inv(T_bg)[:, None] @ hand.link_poses(
+            np.asarray(q_closing), hand.geom_links))[..., :3, :][k_s, hand.surface_link_index[p_s]]
+        ph2 = np.einsum("nij,nj->ni", T_gl2[:, :, :3], hand.surface_xyz_link[p_s]) + T_gl2[:, :, 3]
+        closing[k_s, slot] = ph2 - ph
+    return HoiBatch(feats, mask, counts, up, obj_g, closing)

@@ -41,6 +41,10 @@ class ModelConfig:
     # phi sees |X| before the cut to max_contacts (not in the paper): beyond 64 contacts the
     # chance that a dh3 grasp holds still rises from 62 % to over 90 % with the contact area
     uncapped_count: bool = False
+    # 3 more channels per contact: where its hand point moves (m, grasp frame) as the joints
+    # go from the grasp to the squeeze target -- whether the finger presses into the surface
+    # or slides along it, which contacts alone do not say for multi-joint fingers
+    closing: bool = False
 
 
 def _nearest(d: torch.Tensor, k: int) -> torch.Tensor:
@@ -101,7 +105,8 @@ class DecisionModel(nn.Module):
         super().__init__()
         self.config = config or ModelConfig()
         dim = self.config.dim
-        n_in = 12 + (3 if self.config.gravity else 0) + (6 if self.config.object_context else 0)
+        n_in = self.n_features + (3 if self.config.gravity else 0) + (
+            6 if self.config.object_context else 0)
         self.embed = nn.Sequential(nn.Linear(n_in, dim), nn.ReLU(), nn.Linear(dim, dim))
         self.blocks = nn.ModuleList(LocalAttention(dim, self.config.k)
                                     for _ in range(self.config.layers))
@@ -110,6 +115,11 @@ class DecisionModel(nn.Module):
         head_in = dim + (16 + 3 if self.config.head_context else 0) + (
             6 if self.config.object_context else 0)
         self.head = nn.Sequential(nn.Linear(head_in, dim), nn.ReLU(), nn.Linear(dim, 1))
+
+    @property
+    def n_features(self) -> int:
+        """Channels per contact the model takes: 12, plus 3 with ``config.closing``."""
+        return 12 + (3 if self.config.closing else 0)
 
     def forward(self, features: torch.Tensor, mask: torch.Tensor,
                 up_grasp: torch.Tensor | None = None,
@@ -123,6 +133,10 @@ class DecisionModel(nn.Module):
         # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer.
         scale = torch.ones(features.shape[-1], dtype=features.dtype, device=features.device)
         scale[0:3] = scale[6:9] = self.config.coord_scale_per_m
+        if features.shape[-1] != self.n_features:
+            raise ValueError(f"features have {features.shape[-1]} channels per contact, this "
+                             f"model takes {self.n_features}")
+        scale[12:15] = self.config.coord_scale_per_m  # closing displacement (m), if any
         features = features * scale
         pos = features[..., :3]
         if self.config.gravity:

@@ -250,7 +250,7 @@ def reflect(features: torch.Tensor, up_grasp: torch.Tensor, object_grasp: torch.
     A new hand is often a mirror image of a known one in part (thumb on the other side, a
     left hand), which is what the leave-one-hand-out models must bridge."""
     sign = torch.where(torch.rand(len(features), 2, generator=gen) < 0.5, -1.0, 1.0)
-    s = torch.ones(len(features), 12)
+    s = torch.ones(len(features), features.shape[-1])  # 12, or 15 with closing channels
     s[:, 0::3], s[:, 1::3] = sign[:, :1], sign[:, 1:]
     u = torch.ones(len(features), 3)
     u[:, :2] = sign

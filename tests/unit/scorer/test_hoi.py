@@ -91,3 +91,26 @@ def test_contacts_match_the_brute_force_definition_over_every_hand_object_pair()
                          for o, p in expected.items()]).reshape(-1, 12)
         order = lambda a: a[np.lexsort(a[:, :3].T)]  # noqa: E731
         np.testing.assert_allclose(order(got), order(want), atol=1e-5)
+
+
+def test_closing_displacement_points_each_jaw_toward_the_other() -> None:
+    """With a closing target the jaws move along the grasp frame's x (the closing direction)
+    toward the object: contacts on the -x side move +x and the reverse, by the joints'
+    travel, and the plain channels are the same as without it."""
+    hand = load_hand("parallel")
+    pts, nrm = box_surface(np.array([0.04, 0.06, 0.08]), spacing_m=0.002)
+    cgr = CGRs(np.array([[-0.02, 0.0, 0.06]]), np.array([[0.0, 0.0, -1.0]]),
+               np.array([[1.0, 0.0, 0.0]]), np.array([0.04]), np.array([1.0]))
+    m = map_grasps(cgr, hand, constraints=MapperConstraints(),
+                   options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False))
+    frames = grasp_frames(hand, [m.grasp_type_names[m.grasp_type_index[0]]], np.array([0.04]))
+    q_closing = m.q_full - 0.005  # each jaw 5 mm further in
+    plain = extract_hoi(hand, m.T_world_base, m.q_full, frames, pts, nrm)
+    hoi = extract_hoi(hand, m.T_world_base, m.q_full, frames, pts, nrm, q_closing=q_closing)
+    assert plain.closing is None and np.array_equal(plain.features, hoi.features)
+    c = hoi.features[0][hoi.mask[0]]
+    move = hoi.closing[0][hoi.mask[0]]
+    assert np.allclose(np.abs(move[:, 0]), 0.005, atol=1e-6)
+    assert np.allclose(move[:, 1:], 0.0, atol=1e-6)
+    assert (np.sign(move[:, 0]) == -np.sign(c[:, 6])).all()  # hand point x: its side
+    assert not hoi.closing[0][~hoi.mask[0]].any()

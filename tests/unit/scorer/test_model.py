@@ -213,3 +213,24 @@ def test_loss_weights_balance_hands_and_optionally_labels() -> None:
     assert np.allclose(natural[a], natural[a][0])  # a hand's trials weigh alike: the prior stays
     with pytest.raises(ValueError, match="label weights"):
         loss_weights(labels, hands, "equal")
+
+
+def test_closing_channels_are_taken_reflected_and_a_channel_mismatch_is_refused() -> None:
+    """A ``closing`` model takes 15 channels per contact and a plain one 12; handing either
+    the other's is an error naming both counts. Reflection mirrors the closing channels like
+    the coordinates."""
+    rng = np.random.default_rng(3)
+    x15 = torch.from_numpy(rng.normal(size=(4, 6, 15)).astype(np.float32))
+    mask = torch.ones(4, 6, dtype=torch.bool)
+    up = UP.expand(4, -1)
+    closing, plain = DecisionModel(ModelConfig(closing=True)), DecisionModel(ModelConfig())
+    assert closing(x15, mask, up).shape == (4,)
+    with pytest.raises(ValueError, match="15 channels per contact, this model takes 12"):
+        plain(x15, mask, up)
+    with pytest.raises(ValueError, match="12 channels per contact, this model takes 15"):
+        closing(x15[..., :12], mask, up)
+    up_any = torch.from_numpy(rng.normal(size=(4, 3)).astype(np.float32))
+    xr, ur, _ = reflect(x15, up_any, torch.zeros(4, 6), torch.Generator().manual_seed(0))
+    sign = (ur / up_any)[:, :2]  # per sample: +-1 in x and y
+    assert torch.allclose(xr[..., 12:14], x15[..., 12:14] * sign[:, None])
+    assert torch.equal(xr[..., 14], x15[..., 14])
