@@ -291,10 +291,10 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
                              f"split, e.g. {kind} {seed} ({split}); only training-split trials "
                              "may train a model")
     ds = concat_datasets([part for root, times in weighted
-                          for part in [cached_dataset(root)] * times])
+                          for part in [cached_dataset(root, args.closing)] * times])
     data = roots[0]
-    evals = {split: cached_dataset(data.parent / split) for split in ("validation", "heldout")
-             if (data.parent / split).is_dir()}
+    evals = {split: cached_dataset(data.parent / split, args.closing)
+             for split in ("validation", "heldout") if (data.parent / split).is_dir()}
     present = sorted(set(ds.hands.tolist()))
     hands = args.hands.split(",") if args.hands else present
     extra = [h for h in (args.extra_hands or "").split(",") if h]
@@ -305,7 +305,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
                              f"(hands there: {', '.join(present)})")
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers,
                          object_context=args.object_context,
-                         uncapped_count=args.uncapped_count)
+                         uncapped_count=args.uncapped_count, closing=args.closing)
     for kind, train_hands, path in training_jobs(args.suite or "joint", hands, extra,
                                                  Path(args.out)):
         print(f"training {path} on {','.join(train_hands)}", file=sys.stderr)
@@ -447,6 +447,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--uncapped-count", action="store_true",
                    help="the cardinality MLP sees the contact count before the cut to 64 "
                         "contacts (the contact area), not the kept contacts")
+    t.add_argument("--closing", action="store_true",
+                   help="3 more channels per contact: where its hand point moves as the "
+                        "fingers squeeze (cached apart, in hoi_closing.npz)")
     t.add_argument("--threads", type=int, default=2, help="torch threads")
     t.add_argument("--out", default=DEFAULT_WEIGHTS)
     t.set_defaults(func=cmd_scorer_train)

@@ -99,6 +99,17 @@ def grasp_frames(hand: HandModel, grasp_types: Sequence[str], width_m: np.ndarra
     return hand.lookup(types, np.asarray(width_m, np.float64))[1]
 
 
+SQUEEZE_FRACTION = 1.0  # the executor's squeeze (sim_harness ExecutionOptions.squeeze_fraction)
+
+
+def squeeze_target(q_full: np.ndarray, q_preshape: np.ndarray,
+                   fraction: float = SQUEEZE_FRACTION) -> np.ndarray:
+    """[K, n] the joints a grasp closes toward after reaching q_full: as far again past it as
+    it came from the preshape (the harness's squeeze; a real hand's force-limited close)."""
+    q = np.asarray(q_full, np.float64)
+    return q + fraction * (q - np.asarray(q_preshape, np.float64))
+
+
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
                 T_base_grasp: np.ndarray, object_points_m: np.ndarray,
                 object_normals: np.ndarray, delta_d_m: float = DELTA_D_M,

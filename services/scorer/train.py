@@ -22,7 +22,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from services.scorer.hoi import DELTA_D_M, extract_hoi, grasp_frames
+from services.scorer.hoi import DELTA_D_M, extract_hoi, grasp_frames, squeeze_target
 from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 
 # Object clouds are what perception would deliver of the object (see `object_cloud`), at its
@@ -139,10 +139,11 @@ def _group_cloud(key: tuple, source: str = OBJECT_CLOUD) -> tuple[np.ndarray, np
 
 
 def build_dataset(records: list[dict[str, Any]], workers: int = 2,
-                  source: str = OBJECT_CLOUD) -> HoiDataset:
+                  source: str = OBJECT_CLOUD, closing: bool = False) -> HoiDataset:
     """The HOI of every record against its object cloud from ``source`` (see
     `object_cloud`). The clouds (rendered: ~0.15 s per object pose) are made by ``workers``
-    processes; progress goes to stderr."""
+    processes; progress goes to stderr. ``closing``: 3 more channels per contact, where its
+    hand point moves toward the squeeze target (`hoi.squeeze_target`; features [N, M, 15])."""
     from concurrent.futures import ProcessPoolExecutor
     from functools import partial
 
@@ -172,9 +173,13 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2,
                            "first (`adavlg hands add`)") from exc
         frames = grasp_frames(hand, [records[i]["grasp_type"] for i in idx],
                               np.array([records[i]["width_m"] for i in idx]))
-        hoi = extract_hoi(hand, np.array([records[i]["T_world_base"] for i in idx]),
-                          np.array([records[i]["q_full"] for i in idx]), frames, pts, nrm)
-        feats.append(hoi.features)
+        q = np.array([records[i]["q_full"] for i in idx])
+        q_closing = squeeze_target(q, np.array([records[i]["q_preshape"] for i in idx])) \
+            if closing else None
+        hoi = extract_hoi(hand, np.array([records[i]["T_world_base"] for i in idx]), q,
+                          frames, pts, nrm, q_closing=q_closing)
+        feats.append(hoi.features if hoi.closing is None else
+                     np.concatenate([hoi.features, hoi.closing], axis=2))
         masks.append(hoi.mask)
         ups.append(hoi.up_grasp)
         objs.append(hoi.object_grasp)
@@ -182,7 +187,8 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2,
         order.extend(idx)
     recs = [records[i] for i in order]
     if not recs:
-        return HoiDataset(np.zeros((0, 64, 12), np.float32), np.zeros((0, 64), bool),
+        return HoiDataset(np.zeros((0, 64, 15 if closing else 12), np.float32),
+                          np.zeros((0, 64), bool),
                           np.zeros(0, np.float32), np.zeros(0, "<U1"), np.zeros(0, np.float32),
                           np.zeros((0, 3), np.float32), np.zeros((0, 6), np.float32))
     return HoiDataset(np.concatenate(feats), np.concatenate(masks),
@@ -387,6 +393,9 @@ def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
         return beta
     if model.config.uncapped_count and contact_counts is None:
         raise ValueError("this decision model needs contact_counts (config.uncapped_count)")
+    if features.shape[-1] > model.n_features:
+        # a dataset built with the closing channels scores plain models too: they are last
+        features = features[..., :model.n_features]
     counts = mask.sum(axis=1)
     order = np.argsort(counts, kind="stable")
     for s in range(0, n, batch):
@@ -444,9 +453,10 @@ def force_closure_score(ds: HoiDataset) -> np.ndarray:
     return both.reshape(len(ds), -1).max(axis=1).clip(-1, 1)
 
 
-def cached_dataset(root: Path) -> HoiDataset:
-    """The HOI dataset of a split's shards, cached in ``root/hoi.npz`` until a shard changes."""
-    cache = root / "hoi.npz"
+def cached_dataset(root: Path, closing: bool = False) -> HoiDataset:
+    """The HOI dataset of a split's shards, cached in ``root/hoi.npz`` (with the closing
+    channels: ``hoi_closing.npz``) until a shard changes."""
+    cache = root / ("hoi_closing.npz" if closing else "hoi.npz")
     shards = list(root.glob("*/shard_*.jsonl"))
     if cache.is_file() and shards and cache.stat().st_mtime > max(
             p.stat().st_mtime for p in shards):
@@ -454,7 +464,7 @@ def cached_dataset(root: Path) -> HoiDataset:
             current = "version" in z and str(z["version"]) == HOI_CACHE_VERSION
         if current:
             return load_dataset(cache)
-    ds = build_dataset(load_records(root))
+    ds = build_dataset(load_records(root), closing=closing)
     save_dataset(ds, cache)
     return ds
 
