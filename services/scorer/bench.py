@@ -86,7 +86,7 @@ def service_requests(root: Path, objects_per_hand: int = 6,
             n = candidates_per_request
             types = [mapped.grasp_type_names[t] for t in mapped.grasp_type_index[:n]]
             jobs.append((hand, mapped.T_world_base[:n], mapped.q_full[:n], types,
-                         cg.widths_m[mapped.cgr_index[:n]], pts, nrm))
+                         cg.widths_m[mapped.cgr_index[:n]], pts, nrm, mapped.q_preshape[:n]))
             per_hand[hand_name] = per_hand.get(hand_name, 0) + 1
     return jobs
 
@@ -98,13 +98,16 @@ def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
     each request in its own worker thread, so on N cores N requests proceed at once)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from services.scorer.hoi import extract_hoi, grasp_frames
+    from services.scorer.hoi import extract_hoi, grasp_frames, squeeze_target
+
+    closing = model.config.closing
 
     def score(job: tuple) -> np.ndarray:
-        hand, T, q, types, width_m, pts, nrm = job
+        hand, T, q, types, width_m, pts, nrm, q_pre = job
         hoi = extract_hoi(hand, T, q, grasp_frames(hand, types, width_m), pts, nrm,
-                          workers=threads)
-        return predict(model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp,
+                          workers=threads,
+                          q_closing=squeeze_target(q, q_pre) if closing else None)
+        return predict(model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
                        hoi.counts)
 
     torch.set_num_threads(threads)
@@ -158,16 +161,18 @@ def plot_roc(curves: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]],
 
 def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None,
                      ) -> dict[str, Any]:
-    data: dict[str, HoiDataset] = {}
-    for split in SPLITS:
-        if (data_root / split).is_dir():
-            data[split] = build_dataset(load_records(data_root / split))
-    hands = sorted(set().union(*(set(d.hands.tolist()) for d in data.values())))
+    records = {split: load_records(data_root / split) for split in SPLITS
+               if (data_root / split).is_dir()}
+    hands = sorted({r["hand"] for recs in records.values() for r in recs})
     kinds = models_beside(weights, hands)
+    models = {p: load_model(p) for per_hand in kinds.values() for p in per_hand.values()}
+    # with the closing channels when any model takes them (the others ignore them)
+    closing = any(m.config.closing for m in models.values())
+    data: dict[str, HoiDataset] = {split: build_dataset(recs, closing=closing)
+                                   for split, recs in records.items()}
     rows: list[dict[str, Any]] = []
     baseline_thr: dict[tuple[str, str], float] = {}
     curves: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]] = {}
-    models = {p: load_model(p) for per_hand in kinds.values() for p in per_hand.values()}
     for split, ds in data.items():
         for kind, per_hand in kinds.items():
             cache: dict[Path, np.ndarray] = {}

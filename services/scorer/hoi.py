@@ -43,6 +43,13 @@ class HoiBatch:
     # q_full to the closing target (`extract_hoi`'s ``q_closing``)
     closing: np.ndarray | None = None
 
+    def channels(self) -> np.ndarray:
+        """float32 [K, M, 12 or 15]: the decision model's per-contact input, the closing
+        channels last when they were extracted."""
+        if self.closing is None:
+            return self.features
+        return np.concatenate([self.features, self.closing], axis=2)
+
     def __len__(self) -> int:
         return len(self.counts)
 

@@ -78,16 +78,17 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
             try:
                 hand = load_hand(name)
                 frames = grasp_frames(hand, hand.grasp_type_names[:1], np.array([0.05]))
-                hoi = extract_hoi(hand, np.eye(4)[None], np.zeros((1, len(hand.joint_names))),
-                                  frames, cloud, normals)
-                predict(self.model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp,
+                q = np.zeros((1, len(hand.joint_names)))
+                hoi = extract_hoi(hand, np.eye(4)[None], q, frames, cloud, normals,
+                                  q_closing=q if self.model.config.closing else None)
+                predict(self.model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
                         hoi.counts)
             except Exception as exc:  # a broken user hand must not keep the service down
                 _log.warning("scorer warm-up failed", hand=name, error=str(exc))
 
     def _score(self, request: pb.ScoreRequest) -> pb.ScoreResponse:
         from services.hands.registry import list_hands, load_hand
-        from services.scorer.hoi import extract_hoi, grasp_frames
+        from services.scorer.hoi import extract_hoi, grasp_frames, squeeze_target
         from services.scorer.train import predict
 
         try:
@@ -106,6 +107,8 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         K = len(request.candidates)
         T = np.zeros((K, 4, 4))
         q = np.zeros((K, len(hand.joint_names)))
+        closing = self.model.config.closing
+        q_pre = np.zeros_like(q) if closing else None
         columns: dict[tuple[str, ...], np.ndarray] = {}  # candidates share a few name lists
         for k, g in enumerate(request.candidates):
             T[k] = pose_to_matrix(g.base_pose, f"candidates[{k}].base_pose")
@@ -121,6 +124,13 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                         f"'{unknown[0]}' is not a joint of {hand.name}")
                 columns[names] = np.array([index[n] for n in names], np.int64)
             q[k, columns[names]] = g.joint_positions
+            if q_pre is not None:  # this model sees how the fingers close from the preshape
+                if len(g.preshape_joint_positions) != len(names):
+                    raise InvalidArgumentError.single(
+                        f"candidates[{k}].preshape_joint_positions",
+                        f"this scorer model ({self.model_version}) needs the open preshape "
+                        "the hand closes from, one value per joint name")
+                q_pre[k, columns[names]] = g.preshape_joint_positions
         try:
             frames = grasp_frames(hand, [g.grasp_type for g in request.candidates],
                                   np.array([g.width_m for g in request.candidates]))
@@ -131,8 +141,9 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
             raise InvalidArgumentError.single(
                 f"candidates[{k}].grasp_type",
                 f"{problem}; known: {', '.join(hand.grasp_type_names)}") from exc
-        hoi = extract_hoi(hand, T, q, frames, pts, nrm, workers=self.threads)
-        beta = predict(self.model, hoi.features, hoi.mask, hoi.up_grasp, hoi.object_grasp,
+        hoi = extract_hoi(hand, T, q, frames, pts, nrm, workers=self.threads,
+                          q_closing=None if q_pre is None else squeeze_target(q, q_pre))
+        beta = predict(self.model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
                        hoi.counts)
         return pb.ScoreResponse(request_id=current_request_id(),
                                 stability=to_ndarray(beta.astype(np.float32)),

@@ -178,8 +178,7 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2,
             if closing else None
         hoi = extract_hoi(hand, np.array([records[i]["T_world_base"] for i in idx]), q,
                           frames, pts, nrm, q_closing=q_closing)
-        feats.append(hoi.features if hoi.closing is None else
-                     np.concatenate([hoi.features, hoi.closing], axis=2))
+        feats.append(hoi.channels())
         masks.append(hoi.mask)
         ups.append(hoi.up_grasp)
         objs.append(hoi.object_grasp)

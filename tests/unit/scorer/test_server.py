@@ -71,3 +71,31 @@ def test_without_weights_score_is_unimplemented(monkeypatch: pytest.MonkeyPatch)
     asyncio.run(servicer.load())
     with pytest.raises(UnimplementedError, match="ADAVLG_SCORER_WEIGHTS"):
         asyncio.run(servicer.Score(_request(), None))  # type: ignore[arg-type]
+
+
+def test_a_closing_model_needs_and_uses_the_preshape(monkeypatch: pytest.MonkeyPatch,
+                                                     tmp_path: Path) -> None:
+    """A model with closing channels is served from the weights file alone: it scores
+    candidates that carry their preshape, its beta depends on that preshape, and a candidate
+    without one is refused naming the field."""
+    import torch
+
+    from services.scorer.model import DecisionModel, ModelConfig, save_model
+
+    torch.manual_seed(0)
+    path = tmp_path / "closing.pt"
+    save_model(DecisionModel(ModelConfig(object_context=True, closing=True)), path)
+    monkeypatch.setenv("ADAVLG_SCORER_WEIGHTS", str(path))
+    servicer = ScorerServicer()
+    asyncio.run(servicer.load())
+    req = _request()
+    with pytest.raises(InvalidArgumentError, match="preshape") as err:
+        servicer._score(req)
+    assert err.value.violations[0].field == "candidates[0].preshape_joint_positions"
+    betas = []
+    for opening_m in (0.005, 0.03):  # jaws that open 5 mm or 30 mm wider than the grasp
+        for g in req.candidates:
+            g.preshape_joint_positions[:] = [q + opening_m for q in g.joint_positions]
+        betas.append(from_ndarray(servicer._score(req).stability, "stability"))
+    assert all(((b >= 0) & (b <= 1)).all() for b in betas)
+    assert np.abs(betas[0] - betas[1]).max() > 1e-4
