@@ -13,6 +13,13 @@ import services.scorer.train as train_lib
 from services.scorer.model import load_model
 
 
+def plain_loho(hand: str) -> Path:
+    """The 12-channel leave-one-hand-out model of ``hand`` trained on F's data: the served
+    suite's, or its copy in suite_F_plain where a closing-channel model replaced it."""
+    kept = Path(f"data/scorer/models/experiments/corrected_labels/suite_F_plain/loho_{hand}.pt")
+    return kept if kept.is_file() else Path(f"data/scorer/models/loho_{hand}.pt")
+
+
 def main(hands: list[str]) -> None:
     root = Path("data/scorer/v2/validation")
     ds = train_lib.cached_dataset(root)
@@ -21,7 +28,7 @@ def main(hands: list[str]) -> None:
     records = [records[i] for idx in train_lib.record_groups(records).values() for i in idx]
     types_all = np.array([r["grasp_type"] for r in records])
     for hand in hands:
-        model = load_model(Path(f"data/scorer/models/loho_{hand}.pt"))
+        model = load_model(plain_loho(hand))
         sel = np.flatnonzero(ds.hands == hand)
         beta = train_lib.predict(model, ds.features[sel], ds.mask[sel], ds.up_grasp[sel],
                                  ds.object_grasp[sel], ds.counts[sel])

@@ -16,6 +16,13 @@ import services.scorer.train as train_lib
 from services.scorer.model import load_model
 
 
+def plain_loho(hand: str) -> Path:
+    """The 12-channel leave-one-hand-out model of ``hand`` trained on F's data: the served
+    suite's, or its copy in suite_F_plain where a closing-channel model replaced it."""
+    kept = Path(f"data/scorer/models/experiments/corrected_labels/suite_F_plain/loho_{hand}.pt")
+    return kept if kept.is_file() else Path(f"data/scorer/models/loho_{hand}.pt")
+
+
 def rows_types(root: Path) -> tuple[train_lib.HoiDataset, np.ndarray]:
     ds = train_lib.cached_dataset(root)
     records = train_lib.load_records(root)
@@ -49,7 +56,7 @@ def main(per_type: int) -> None:
           "zero-shot accuracy | per-type offset accuracy | always negative |")
     print("|---|---|---|---|---|---|")
     for hand in ("allegro", "dh3", "inspire", "parallel"):
-        model = load_model(Path(f"data/scorer/models/loho_{hand}.pt"))
+        model = load_model(plain_loho(hand))
         vsel = np.flatnonzero(val.hands == hand)
         zv, yv, tv = logits(model, val, vsel), val.labels[vsel] > 0.5, val_types[vsel]
         calib = []
