@@ -10,6 +10,10 @@ Pure numpy; no gRPC. For each CGR a = (p_c, v_a, v_b, p, w):
   i.e. along the approach, deeper onto the object. d = 0 puts the PCF (the fingers' contact
   plane) on the CGR contact; larger d pushes the palm toward the object, so the contacts
   land d further along the approach than p_c.
+* Optional table-skimming depth (``table_skim_clearance_m``, off by default): one more depth
+  per (CGR, type), the deepest at which the lowest collision sphere of the closed grasp and of
+  the open preshape still clears the table, solved in closed form (the hand moves rigidly
+  along v_a); with ``table_skim_fallback_only`` only where no fixed depth survives.
 * The pre-grasp pose is the grasp pose moved back by ``pregrasp_offset_m`` along -v_a.
 * Collision filter: the hand's collision spheres (interpolated from the lookup table) are
   tested against a narrow-band distance field of the scene cloud and against the table
