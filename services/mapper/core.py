@@ -356,23 +356,18 @@ def table_skim_options(mode: str) -> dict[str, float | bool | None]:
             "table_skim_fallback_only": mode != "all"}
 
 
-def _table_skim_depth(hand: HandModel, t: int, widths_m: tuple[np.ndarray, ...],
-                      R_world_base: np.ndarray, p_world_base: np.ndarray, approach: np.ndarray,
-                      plane: np.ndarray, depths_m: np.ndarray, clearance_m: float) -> np.ndarray:
-    """[n] the deepest depth (m) at which every collision sphere of type ``t`` at each of
-    ``widths_m`` (closed, open) clears the table plane by ``clearance_m``, for candidates at
-    depth 0 given by (R_world_base, p_world_base); NaN where it is not strictly between the
-    fixed ``depths_m`` (1 mm from each), or the approach does not descend toward the table.
+def _table_skim_depth(spheres_w0: list[np.ndarray], radii_m: np.ndarray,
+                      approach: np.ndarray, plane: np.ndarray, depths_m: np.ndarray,
+                      clearance_m: float) -> np.ndarray:
+    """[n] the deepest depth (m) at which every collision sphere (world centres at depth 0,
+    one [n, S, 3] array per hand configuration: closed, open) clears the table plane by
+    ``clearance_m``; NaN where it is not strictly between the fixed ``depths_m`` (1 mm from
+    each), or the approach does not descend toward the table.
 
     The hand moves rigidly along the approach, so its lowest sphere decides: clearance at
     depth d = lowest(0) + d (v_a . n), solved for d in closed form."""
     n_up = plane[:3]
-    lowest = np.full(len(p_world_base), np.inf)
-    for width in widths_m:
-        c_base = hand.lookup_spheres(np.full(len(width), t), width)  # [n, S, 3]
-        h = np.einsum("nsj,nij,i->ns", c_base, R_world_base, n_up) + (
-            p_world_base @ n_up + plane[3])[:, None]
-        lowest = np.minimum(lowest, (h - hand.sphere_radius_m[None]).min(axis=1))
+    lowest = np.min([(c @ n_up + plane[3] - radii_m).min(axis=1) for c in spheres_w0], axis=0)
     descent = approach @ n_up  # < 0: deeper moves the hand toward the table
     with np.errstate(divide="ignore", invalid="ignore"):
         d = np.where(descent < -1e-3, (lowest - clearance_m) / -descent, np.nan)
@@ -466,24 +461,26 @@ def map_grasps(
         w_open = np.minimum(w[idx] + opt.preshape_extra_width_m, ranges[t, 1])
         q_open, _ = hand.lookup(np.full(idx.size, t), w_open)
         depth = np.broadcast_to(depths, (idx.size, n_depth))  # [n, D] per candidate
-        R = T_w_b0[:, :3, :3].astype(np.float32)
+        # World sphere centres at depth 0 of the closed grasp and of the open preshape (in
+        # which the hand arrives): both must clear the table and the scene at the grasp pose.
+        spheres_w0 = []
+        if field_ is not None or check_table:
+            R = T_w_b0[:, :3, :3].astype(np.float32)
+            for width in (w[idx], w_open):
+                c_base = hand.lookup_spheres(np.full(idx.size, t), width)  # [n, S, 3]
+                spheres_w0.append(np.matmul(c_base, np.swapaxes(R, 1, 2))
+                                  + T_w_b0[:, None, :3, 3].astype(np.float32))
         if check_table and opt.table_skim_clearance_m is not None:
             depth = np.concatenate([depth, _table_skim_depth(
-                hand, t, (w[idx], w_open), R, T_w_b0[:, :3, 3], va[idx], plane, depths,
+                spheres_w0, radii, va[idx], plane, depths,
                 opt.table_margin_m + opt.table_skim_clearance_m)[:, None]], axis=1)
-            shift = depth[:, :, None] * va[idx][:, None, :]
+            shift = np.nan_to_num(depth)[:, :, None] * va[idx][:, None, :]
         n_col = depth.shape[1]
         ok = np.isfinite(depth)
-        shift = np.nan_to_num(shift)
-        if field_ is not None or check_table:
-            # Both the closed grasp and the open preshape (in which the hand arrives) at the
-            # grasp pose must clear the table and the scene.
+        if spheres_w0:
             # The closed grasp touches the object by design, hence the margin; the open hand
             # must touch nothing.
-            for width, margin in ((w[idx], opt.collision_margin_m), (w_open, 0.0)):
-                c_base = hand.lookup_spheres(np.full(idx.size, t), width)  # [n, S, 3]
-                c0 = np.matmul(c_base, np.swapaxes(R, 1, 2)) + T_w_b0[:, None, :3, 3].astype(
-                    np.float32)
+            for c0, margin in zip(spheres_w0, (opt.collision_margin_m, 0.0), strict=True):
                 if check_table:
                     h0 = c0 @ plane[:3].astype(np.float32) + np.float32(plane[3])  # [n, S]
                     dh = shift @ plane[:3]  # [n, D]
