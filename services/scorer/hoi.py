@@ -197,15 +197,19 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     po = np.einsum("nij,nj->ni", R_gw, obj_p[o_s] - T_wg[k_s, :3, 3])
     no = np.einsum("nij,nj->ni", R_gw, obj_n[o_s])
     # Grasp <- link once per (candidate, link), not once per pair: K x L < pairs.
-    T_grasp_link = (np.linalg.inv(T_bg)[:, None] @ T_base_link)[..., :3, :]
-    T_gl = T_grasp_link[k_s, hand.surface_link_index[p_s]]  # [n, 3, 4]
-    ph = np.einsum("nij,nj->ni", T_gl[:, :, :3], hand.surface_xyz_link[p_s]) + T_gl[:, :, 3]
-    nh = np.einsum("nij,nj->ni", T_gl[:, :, :3], hand.surface_normal_link[p_s])
+    T_grasp_base = np.linalg.inv(T_bg)[:, None]
+    link_s, xyz_s = hand.surface_link_index[p_s], hand.surface_xyz_link[p_s]
+
+    def hand_points(T_base_link_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grasp-frame (R, p) of each kept pair's hand point, links at T_base_link_q."""
+        T_gl = (T_grasp_base @ T_base_link_q)[k_s, link_s, :3]  # [n, 3, 4]
+        return T_gl[:, :, :3], np.einsum("nij,nj->ni", T_gl[:, :, :3], xyz_s) + T_gl[:, :, 3]
+
+    R_gl, ph = hand_points(T_base_link)
+    nh = np.einsum("nij,nj->ni", R_gl, hand.surface_normal_link[p_s])
     feats[k_s, slot] = np.concatenate([po, no, ph, nh], axis=1)
     mask[k_s, slot] = True
     if closing is not None:
-        T_gl2 = (np.linalg.inv(T_bg)[:, None] @ hand.link_poses(
-            np.asarray(q_closing), hand.geom_links))[..., :3, :][k_s, hand.surface_link_index[p_s]]
-        ph2 = np.einsum("nij,nj->ni", T_gl2[:, :, :3], hand.surface_xyz_link[p_s]) + T_gl2[:, :, 3]
-        closing[k_s, slot] = ph2 - ph
+        closing[k_s, slot] = hand_points(
+            hand.link_poses(np.asarray(q_closing), hand.geom_links))[1] - ph
     return HoiBatch(feats, mask, counts, up, obj_g, closing)
