@@ -208,17 +208,23 @@ def test_depth_offsets_keep_contacts_on_the_object() -> None:
     assert res.rejected_collision == 1
 
 
+# A dh3 pinch 2 cm wide from above, 15 mm over a table at z = 0, and depths that step past
+# the one that just clears it.
+SKIM_DEPTHS = np.array([-0.02, 0.0, 0.02, 0.04])
+
+
+def _low_pinch(mode: str) -> MappedGrasps:
+    cgrs = CGRs(np.array([[-0.01, 0.0, 0.015]]), np.array([[0.0, 0.0, -1.0]]),
+                np.array([[1.0, 0.0, 0.0]]), np.array([0.02]), np.array([1.0]))
+    return _map_grasps(cgrs, load_hand("dh3"), table=0.0, options=MapperOptions(
+        depths_m=SKIM_DEPTHS, **table_skim_options(mode)))
+
+
 def test_table_skim_depth_is_the_deepest_that_clears_the_table() -> None:
     """A pinch of a low object from above: the fixed depths either hit the table or leave the
     fingers high; the extra depth puts the lowest sphere 1 mm above the table, no lower."""
-    hand = load_hand("dh3")
-    cgrs = CGRs(np.array([[-0.01, 0.0, 0.015]]), np.array([[0.0, 0.0, -1.0]]),
-                np.array([[1.0, 0.0, 0.0]]), np.array([0.02]), np.array([1.0]))
-    depths = np.array([-0.02, 0.0, 0.02, 0.04])
-    fixed = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
-        depths_m=depths, **table_skim_options("off")))
-    skim = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
-        depths_m=depths, **table_skim_options("all")))
+    hand, depths = load_hand("dh3"), SKIM_DEPTHS
+    fixed, skim = _low_pinch("off"), _low_pinch("all")
     extra = ~np.isin(skim.depth_m, depths)
     assert extra.sum() == len(set(skim.grasp_type_index[extra].tolist())) >= 1
     assert len(skim) == len(fixed) + extra.sum()
@@ -240,14 +246,8 @@ def test_table_skim_depth_is_the_deepest_that_clears_the_table() -> None:
 def test_table_skim_depth_only_where_no_fixed_depth_survives() -> None:
     """In fallback mode a grasp type that keeps a fixed-depth candidate gets no skim
     candidate; in mode "all" every type can; an unknown mode is refused by name."""
-    hand = load_hand("dh3")
-    cgrs = CGRs(np.array([[-0.01, 0.0, 0.015]]), np.array([[0.0, 0.0, -1.0]]),
-                np.array([[1.0, 0.0, 0.0]]), np.array([0.02]), np.array([1.0]))
-    depths = np.array([-0.02, 0.0, 0.02, 0.04])
-    every = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
-        depths_m=depths, **table_skim_options("all")))
-    fallback = _map_grasps(cgrs, hand, table=0.0, options=MapperOptions(
-        depths_m=depths, **table_skim_options("fallback")))
+    depths = SKIM_DEPTHS
+    every, fallback = _low_pinch("all"), _low_pinch("fallback")
     extra = ~np.isin(fallback.depth_m, depths)
     served = set(fallback.grasp_type_index[~extra].tolist())
     assert served, "the fixed depths keep some candidate for this CGR"
