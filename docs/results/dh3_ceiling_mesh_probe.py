@@ -24,12 +24,15 @@ ROOTS = ["data/scorer/v2/train", "data/scorer/v2/train_rendered",
          "data/scorer/v2/train_dh3_seed3"]
 
 
-def dh3_dataset(roots: list[str], cache: Path, source: str) -> train_lib.HoiDataset:
+def dh3_dataset(roots: list[str], cache: Path, source: str = train_lib.OBJECT_CLOUD,
+                closing: bool = False) -> train_lib.HoiDataset:
+    """The dh3 trials of ``roots`` (HOI against ``source`` clouds, with the closing channels
+    when asked), cached in ``cache``."""
     if cache.is_file():
         return train_lib.load_dataset(cache)
     records = [r for root in roots for r in train_lib.load_records(Path(root))
                if r["hand"] == "dh3"]
-    ds = train_lib.build_dataset(records, source=source)
+    ds = train_lib.build_dataset(records, source=source, closing=closing)
     train_lib.save_dataset(ds, cache)
     return ds
 

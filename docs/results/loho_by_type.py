@@ -20,13 +20,17 @@ def plain_loho(hand: str) -> Path:
     return kept if kept.is_file() else Path(f"data/scorer/models/loho_{hand}.pt")
 
 
-def main(hands: list[str]) -> None:
-    root = Path("data/scorer/v2/validation")
+def rows_types(root: Path) -> tuple[train_lib.HoiDataset, np.ndarray]:
+    """A split's cached HOI dataset and each row's grasp type."""
     ds = train_lib.cached_dataset(root)
     records = train_lib.load_records(root)
     # the dataset's row order: record groups in order (train_lib.build_dataset)
     records = [records[i] for idx in train_lib.record_groups(records).values() for i in idx]
-    types_all = np.array([r["grasp_type"] for r in records])
+    return ds, np.array([r["grasp_type"] for r in records])
+
+
+def main(hands: list[str]) -> None:
+    ds, types_all = rows_types(Path("data/scorer/v2/validation"))
     for hand in hands:
         model = load_model(plain_loho(hand))
         sel = np.flatnonzero(ds.hands == hand)

@@ -15,19 +15,8 @@ import torch
 import services.scorer.train as train_lib
 from services.scorer.model import load_model
 
-
-def plain_loho(hand: str) -> Path:
-    """The 12-channel leave-one-hand-out model of ``hand`` trained on F's data: the served
-    suite's, or its copy in suite_F_plain where a closing-channel model replaced it."""
-    kept = Path(f"data/scorer/models/experiments/corrected_labels/suite_F_plain/loho_{hand}.pt")
-    return kept if kept.is_file() else Path(f"data/scorer/models/loho_{hand}.pt")
-
-
-def rows_types(root: Path) -> tuple[train_lib.HoiDataset, np.ndarray]:
-    ds = train_lib.cached_dataset(root)
-    records = train_lib.load_records(root)
-    records = [records[i] for idx in train_lib.record_groups(records).values() for i in idx]
-    return ds, np.array([r["grasp_type"] for r in records])
+sys.path.insert(0, str(Path(__file__).parent))
+from loho_by_type import plain_loho, rows_types
 
 
 def logits(model: object, ds: train_lib.HoiDataset, sel: np.ndarray) -> np.ndarray:
