@@ -132,6 +132,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     from adavlg.client import GraspClient
     from services.gateway.orchestrator import ROBUST_TOP
     from services.mapper.server import TABLE_SKIM
+    from services.perception.server import SEGMENTATION
     from services.runtime.config import env_int, env_str, gateway_http_url, service_addr
     from services.stack import running_stack
     from sim_harness.loop import run_clutter_bench, table_markdown
@@ -157,6 +158,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     robust_top = env_int("ADAVLG_GATEWAY_ROBUST_TOP", ROBUST_TOP)
     # likewise the mapper's table-skimming depth for low objects
     table_skim = env_str("ADAVLG_MAPPER_TABLE_SKIM", TABLE_SKIM)
+    # and perception's instance segmentation
+    segmentation = env_str("ADAVLG_PERCEPTION_SEGMENTATION", SEGMENTATION)
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -175,6 +178,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                     summary["scorer_weights"] = weights
                     summary["robust_top"] = robust_top
                 summary["table_skim"] = table_skim
+                summary["segmentation"] = segmentation
                 rows.append(summary)
     key = ("hand", "level", "split", "mode", "ranking")
     previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
@@ -194,6 +198,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                        "poses"] if robust else []
             skims = sorted({r.get("table_skim", "off") for r in sub} - {"off"})
             models += [f"mapper table-skim depth: {', '.join(skims)}"] if skims else []
+            segs = sorted({r.get("segmentation", "euclidean") for r in sub} - {"euclidean"})
+            models += [f"{', '.join(segs)} segmentation"] if segs else []
             by = f" (model {', '.join(models)})" if models else (
                 "" if ranking == "cgr_type_prior" else " (an earlier model)")
             tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "

@@ -27,6 +27,9 @@ class PerceptionOptions:
     workspace: tuple[np.ndarray, np.ndarray] = DEFAULT_WORKSPACE_M
     compute_descriptors: bool = True
     cgr: CgrOptions = field(default_factory=CgrOptions)
+    # instances.SEGMENTATIONS: "euclidean" (8 mm connected components) or "crease" (also cuts
+    # concave creases between touching objects; docs/results/segmentation.md)
+    segmentation: str = "euclidean"
 
 
 @dataclass
@@ -80,7 +83,8 @@ def perceive(views: list[RgbdView], backbone: Backbone | None,
                      SceneCgrs.empty(), np.array([0.0, 0.0, 1.0]), 0.0, stage,
                      empty_reason="no valid depth inside the workspace")
     pts = cloud.points_m.astype(np.float64)
-    ids = segment_instances(pts, is_table, plane)
+    ids = segment_instances(pts, is_table, plane, normals=cloud.normals,
+                            method=opts.segmentation)
     if any(v.instance_mask is not None for v in views):
         ids = lift_masks(pts, views)  # client masks (e.g. SAM) replace clustering
     lap("instances")

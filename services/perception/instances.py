@@ -60,6 +60,11 @@ def euclidean_clusters(points: np.ndarray, radius_m: float = 0.008, min_points: 
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
                        shape=(len(points), len(points)))
     _, labels = connected_components(graph, directed=False)
+    return _ranked_ids(labels, min_points)
+
+
+def _ranked_ids(labels: np.ndarray, min_points: int) -> np.ndarray:
+    """Component labels -> ids 1..K by size; components under ``min_points`` -> 0."""
     counts = np.bincount(labels)
     order = np.argsort(-counts, kind="stable")
     rank = np.empty_like(order)
@@ -69,15 +74,79 @@ def euclidean_clusters(points: np.ndarray, radius_m: float = 0.008, min_points: 
     return ids
 
 
+def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0.005,
+                    max_concave_angle_deg: float = 15.0, bridge_radius_m: float = 0.008,
+                    min_segment_points: int = 300, merge_rounds: int = 3,
+                    min_points: int = 30) -> np.ndarray:
+    """Region growing that cuts concave creases, where touching objects meet; ids 1..K by
+    size, 0 = too small.
+
+    Points within ``radius_m`` are joined when their normals differ by less than
+    ``max_concave_angle_deg`` or the pair is convex, ``(n_i - n_j) . (p_i - p_j) > 0`` (the
+    normals diverge along the edge, as on the outside of one object). Segments under
+    ``min_segment_points`` (pieces of one object that noisy normals cut off) then join the
+    neighbour they share most ``bridge_radius_m`` edges with. Normals must point out of the
+    surfaces (toward the cameras, as fused). Measured on training-split scenes:
+    docs/results/segmentation.md."""
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, np.int32)
+    pairs = cKDTree(points).query_pairs(max(radius_m, bridge_radius_m), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    dp = points[i] - points[j]
+    smooth = np.sum(normals[i] * normals[j], axis=1) > np.cos(np.radians(max_concave_angle_deg))
+    convex = np.sum((normals[i] - normals[j]) * dp, axis=1) > 0
+    joined = (np.einsum("ij,ij->i", dp, dp) <= radius_m**2) & (smooth | convex)
+    _, labels = connected_components(
+        coo_matrix((np.ones(int(joined.sum())), (i[joined], j[joined])), shape=(n, n)),
+        directed=False)
+    for _ in range(merge_rounds):
+        counts = np.bincount(labels)
+        a, b = labels[i], labels[j]
+        cross = a != b
+        a, b = a[cross], b[cross]
+        small = counts < min_segment_points
+        if not len(a) or not small.any():
+            break
+        c = len(counts)
+        # Edges between segments, both directions; each small segment picks the neighbour it
+        # shares most edges with (sparse row argmax), then the picks are joined transitively.
+        shared = coo_matrix((np.ones(2 * len(a)), (np.r_[a, b], np.r_[b, a])),
+                            shape=(c, c)).tocsr()
+        has = small & (np.diff(shared.indptr) > 0)
+        if not has.any():
+            break
+        src = np.flatnonzero(has)
+        dst = np.asarray(shared[src].argmax(axis=1)).ravel()
+        _, merged = connected_components(
+            coo_matrix((np.ones(len(src)), (src, dst)), shape=(c, c)), directed=False)
+        labels = merged[labels]
+    return _ranked_ids(labels, min_points)
+
+
+SEGMENTATIONS = ("euclidean", "crease")
+
+
 def segment_instances(points: np.ndarray, is_table: np.ndarray, plane: Plane | None,
                       table_clearance_m: float = 0.006, radius_m: float = 0.008,
-                      min_points: int = 30) -> np.ndarray:
-    """Instance id per point (0 = table/background): clusters of what stands on the table."""
+                      min_points: int = 30, normals: np.ndarray | None = None,
+                      method: str = "euclidean") -> np.ndarray:
+    """Instance id per point (0 = table/background): clusters of what stands on the table,
+    by ``method``: "euclidean" (``radius_m`` connected components) or "crease"
+    (`crease_clusters`, needs ``normals``)."""
+    if method not in SEGMENTATIONS:
+        raise ValueError(f"segmentation '{method}': expected one of {', '.join(SEGMENTATIONS)}")
     above = ~is_table
     if plane is not None:
         above &= plane.height(points) > table_clearance_m
     ids = np.zeros(len(points), np.int32)
-    ids[above] = euclidean_clusters(points[above], radius_m, min_points)
+    if method == "crease":
+        if normals is None:
+            raise ValueError("crease segmentation needs the point normals")
+        ids[above] = crease_clusters(points[above], np.asarray(normals, np.float64)[above],
+                                     min_points=min_points)
+    else:
+        ids[above] = euclidean_clusters(points[above], radius_m, min_points)
     return ids
 
 

@@ -15,16 +15,30 @@ from services.perception.cgr import CgrOptions
 from services.perception.core import PerceptionOptions, Scene, perceive
 from services.perception.features import Backbone, make_backbone
 from services.perception.fusion import DEFAULT_WORKSPACE_M
+from services.perception.instances import SEGMENTATIONS
 from services.perception.views import decode_views
-from services.runtime.config import env_float, env_int
+from services.runtime.config import env_float, env_int, env_str
 from services.runtime.errors import UnimplementedError
 from services.runtime.interceptors import current_request_id
 from services.runtime.server import ServiceDefinition
 
+# Instance segmentation (instances.SEGMENTATIONS): Euclidean clustering until validation
+# clutter says otherwise (docs/results/segmentation.md).
+SEGMENTATION = "euclidean"
+
+
+def segmentation() -> str:
+    """The served segmentation, ``ADAVLG_PERCEPTION_SEGMENTATION`` (euclidean/crease)."""
+    method = env_str("ADAVLG_PERCEPTION_SEGMENTATION", SEGMENTATION)
+    if method not in SEGMENTATIONS:
+        raise ValueError(f"ADAVLG_PERCEPTION_SEGMENTATION: segmentation '{method}': expected "
+                         f"one of {', '.join(SEGMENTATIONS)}")
+    return method
+
 
 def decode_options(request: pb.PerceiveRequest) -> PerceptionOptions:
     o = request.options
-    opts = PerceptionOptions()
+    opts = PerceptionOptions(segmentation=segmentation())
     if request.HasField("workspace"):
         lo, hi = vec3_to_array(request.workspace.min_m), vec3_to_array(request.workspace.max_m)
         if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
@@ -91,6 +105,8 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
 
     async def load(self) -> None:
         import torch
+
+        segmentation()  # a bad setting stops the service at start, naming the variable
 
         torch.set_num_threads(env_int("ADAVLG_TORCH_THREADS", 1))
         self.backbone = await asyncio.to_thread(make_backbone)

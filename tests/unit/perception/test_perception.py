@@ -33,37 +33,67 @@ def test_normals_match_mesh_normals(random_scene: Rendered) -> None:
     assert np.median(angle) <= 15.0, np.median(angle)
 
 
+def recovered_objects(r: Rendered, points_m: np.ndarray, ids: np.ndarray,
+                      bodies: np.ndarray | None = None) -> tuple[int, int]:
+    """(objects recovered, objects observed): an object is observed with >= 30 fused points
+    within 5 mm of its surface, recovered when one instance holds >= 70 % of them at >= 90 %
+    purity."""
+    d, j = r.tree.query(points_m)
+    owner = np.where(d < 0.005, r.gt_body[j], -1)
+    recovered = total = 0
+    for b in np.unique(r.gt_body) if bodies is None else bodies:
+        mine = owner == b
+        if mine.sum() < 30:
+            continue  # not observed enough to be segmentable
+        total += 1
+        inst, counts = np.unique(ids[mine], return_counts=True)
+        best = inst[np.argmax(counts)]
+        purity = np.mean(owner[ids == best] == b) if best > 0 else 0.0
+        coverage = counts.max() / mine.sum()
+        recovered += int(best > 0 and purity >= 0.9 and coverage >= 0.7)
+    return recovered, total
+
+
 def test_instances_recover_separated_objects_in_loose_scenes() -> None:
     recovered = total = 0
     for seed in range(10_100, 10_110):
         r = render_scene("loose", seed)
         cloud, plane, is_table = fuse_views(r.views)
-        ids = segment_instances(cloud.points_m.astype(np.float64), is_table, plane)
-        d, j = r.tree.query(cloud.points_m)
-        owner = np.where(d < 0.005, r.gt_body[j], -1)
         bodies = np.unique(r.gt_body)
         # Separated objects only: surfaces more than 2 cm apart.
         if len(bodies) == 2:
-            a = r.gt_points[r.gt_body == bodies[0]][::20]
-            gap, _ = r.tree.query(a, k=1)
-            other = r.gt_points[r.gt_body == bodies[1]]
             from scipy.spatial import cKDTree
 
-            gap, _ = cKDTree(other).query(a)
+            a = r.gt_points[r.gt_body == bodies[0]][::20]
+            gap, _ = cKDTree(r.gt_points[r.gt_body == bodies[1]]).query(a)
             if gap.min() < 0.02:
                 continue
-        for b in bodies:
-            mine = owner == b
-            if mine.sum() < 30:
-                continue  # not observed enough to be segmentable
-            total += 1
-            inst, counts = np.unique(ids[mine], return_counts=True)
-            best = inst[np.argmax(counts)]
-            purity = np.mean(owner[ids == best] == b) if best > 0 else 0.0
-            coverage = counts.max() / mine.sum()
-            recovered += int(best > 0 and purity >= 0.9 and coverage >= 0.7)
-    assert total >= 10
+        for method in ("euclidean", "crease"):
+            ids = segment_instances(cloud.points_m.astype(np.float64), is_table, plane,
+                                    normals=cloud.normals, method=method)
+            got, n = recovered_objects(r, cloud.points_m, ids, bodies)
+            recovered += got
+            total += n
+    assert total >= 20
     assert recovered / total >= 0.9, (recovered, total)
+
+
+def test_crease_segmentation_separates_touching_objects_in_dense_scenes() -> None:
+    counts = {"euclidean": [0, 0], "crease": [0, 0]}
+    for seed in range(10_100, 10_103):
+        r = render_scene("dense", seed)
+        cloud, plane, is_table = fuse_views(r.views)
+        for method, c in counts.items():
+            ids = segment_instances(cloud.points_m.astype(np.float64), is_table, plane,
+                                    normals=cloud.normals, method=method)
+            got, n = recovered_objects(r, cloud.points_m, ids)
+            c[0] += got
+            c[1] += n
+    (plain, total), (crease, _) = counts["euclidean"], counts["crease"]
+    assert total >= 20
+    # Piles merge under distance alone; cutting concave creases recovers most objects.
+    assert crease >= plain + 0.2 * total, counts
+    assert crease >= 0.6 * total, counts
 
 
 def test_lifted_features_agree_across_views_for_the_same_point(
