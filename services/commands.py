@@ -168,7 +168,10 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                 summary, _ = run_clutter_bench(client, hand, args.split, level, args.scenes,
                                                args.seed, mode=args.mode, image_dir=image_dir,
                                                records_path=records_path, ranking=args.ranking,
-                                               scorer_weights=weights)
+                                               scorer_weights=weights, settings={
+                                                   "robust_top": robust_top,
+                                                   "table_skim": table_skim,
+                                                   "segmentation": segmentation})
                 if summary["ranking"] not in ("", args.ranking):
                     raise SystemExit(f"asked for ranking {args.ranking}, the stack ranked by "
                                      f"{summary['ranking']}: restart it (or stop it and let "

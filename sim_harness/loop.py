@@ -56,6 +56,8 @@ class TrialRecord:
     image: str = ""
     ranking: str = ""  # what ordered the candidates (the gateway's answer)
     scorer_weights: str = ""  # the decision model behind a scorer ranking (name@sha256 prefix)
+    # the stack's planning settings (e.g. perception's segmentation), as the bench was told
+    settings: dict[str, Any] = field(default_factory=dict)
 
     @property
     def failure_category(self) -> str:
@@ -180,16 +182,24 @@ def summarise(records: list[TrialRecord]) -> dict[str, Any]:
     }
 
 
+# The stack's planning settings before trial records kept them (the defaults of the time).
+LEGACY_SETTINGS: dict[str, Any] = {"robust_top": 0, "table_skim": "off",
+                                   "segmentation": "euclidean"}
+
+
 def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, scenes: int,
                       seed: int, mode: str = "cluttered", image_dir: Path | None = None,
                       records_path: Path | None = None, ranking: str | None = None,
-                      scorer_weights: str = "") -> tuple[dict[str, Any], list[TrialRecord]]:
+                      scorer_weights: str = "", settings: dict[str, Any] | None = None,
+                      ) -> tuple[dict[str, Any], list[TrialRecord]]:
     """``scenes`` scenes with seeds seed, seed+1, ...; one top-1 trial each; progress on stderr.
 
     Records are appended to ``records_path`` as JSON lines and reused when the run resumes
-    (only those made with the same ``ranking``, when given, and the same ``scorer_weights``:
-    a retrained model's trials are new trials).
+    (only those made with the same ``ranking``, when given, the same ``scorer_weights`` and
+    the same ``settings``: a retrained model's or a differently set stack's trials are new
+    trials; records from before settings were kept count as `LEGACY_SETTINGS`).
     """
+    settings = {**LEGACY_SETTINGS, **(settings or {})}
     asset = HandAsset.from_api(client.get_hand(hand))
     done: dict[int, TrialRecord] = {}
     if records_path is not None and records_path.exists():
@@ -199,7 +209,8 @@ def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, sc
             r.setdefault("ranking", "cgr_type_prior")
             if (r["hand"], r["split"], r["level"], r["mode"]) == (hand, split, level, mode) \
                     and ranking in (None, r["ranking"]) \
-                    and r.get("scorer_weights", "") == scorer_weights:
+                    and r.get("scorer_weights", "") == scorer_weights \
+                    and {**LEGACY_SETTINGS, **r.get("settings", {})} == settings:
                 done[r["scene_seed"]] = TrialRecord(**r)
     records: list[TrialRecord] = []
     t0 = time.monotonic()
@@ -214,6 +225,7 @@ def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, sc
                 rec = TrialRecord(hand, split, level, s, mode, "no_candidate",
                                   request_id=exc.request_id)
             rec.scorer_weights = scorer_weights
+            rec.settings = settings
             if records_path is not None:
                 records_path.parent.mkdir(parents=True, exist_ok=True)
                 with records_path.open("a") as f:

@@ -17,7 +17,11 @@ from services.perception.cgr import (
 )
 from services.perception.features import Backbone, ViewStack, feature_field
 from services.perception.fusion import DEFAULT_WORKSPACE_M, FusedCloud, fuse_views
-from services.perception.instances import lift_masks, segment_instances
+from services.perception.instances import (
+    DEFAULT_SEGMENTATION,
+    lift_masks,
+    segment_instances,
+)
 from services.perception.views import RgbdView
 
 
@@ -29,7 +33,7 @@ class PerceptionOptions:
     cgr: CgrOptions = field(default_factory=CgrOptions)
     # instances.SEGMENTATIONS: "euclidean" (8 mm connected components) or "crease" (also cuts
     # concave creases between touching objects; docs/results/segmentation.md)
-    segmentation: str = "euclidean"
+    segmentation: str = DEFAULT_SEGMENTATION
 
 
 @dataclass

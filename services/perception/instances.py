@@ -125,6 +125,9 @@ def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0
 
 
 SEGMENTATIONS = ("euclidean", "crease")
+# Served since validation clutter chose it (docs/results/segmentation.md: 205 and 203 of 240
+# trials against 200 and 201 with Euclidean clustering).
+DEFAULT_SEGMENTATION = "crease"
 
 
 def segment_instances(points: np.ndarray, is_table: np.ndarray, plane: Plane | None,

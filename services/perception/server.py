@@ -15,16 +15,15 @@ from services.perception.cgr import CgrOptions
 from services.perception.core import PerceptionOptions, Scene, perceive
 from services.perception.features import Backbone, make_backbone
 from services.perception.fusion import DEFAULT_WORKSPACE_M
-from services.perception.instances import SEGMENTATIONS
+from services.perception.instances import DEFAULT_SEGMENTATION, SEGMENTATIONS
 from services.perception.views import decode_views
 from services.runtime.config import env_float, env_int, env_str
 from services.runtime.errors import UnimplementedError
 from services.runtime.interceptors import current_request_id
 from services.runtime.server import ServiceDefinition
 
-# Instance segmentation (instances.SEGMENTATIONS): Euclidean clustering until validation
-# clutter says otherwise (docs/results/segmentation.md).
-SEGMENTATION = "euclidean"
+# Instance segmentation (instances.SEGMENTATIONS; docs/results/segmentation.md).
+SEGMENTATION = DEFAULT_SEGMENTATION
 
 
 def segmentation() -> str:

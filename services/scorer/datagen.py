@@ -123,15 +123,22 @@ def rendered_clouds(world: Any, bodies: list[int], frames: list[Any] | None = No
     return out
 
 
+# The segmentation of the clutter-trial HOIs the served model was trained on (perception then
+# served Euclidean clusters): a cached dataset rebuilt on another machine stays the same one.
+# Trials segmented the way perception now serves ("crease") would be a new dataset.
+CLUTTER_TRIAL_SEGMENTATION = "euclidean"
+
+
 def perceived_segment(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
     """The instance perception makes of ``body`` among its neighbours, as a served request
     sees it: the default rig's views go through the product's `perceive` (fusion, table
-    removal, Euclidean instances), and the instance holding most of the body's own rendered
-    points is taken (the renderer's segmentation only says which instance is the target:
-    training data). Touching objects can merge into one instance and one object can split
-    in two; the ground-truth segment never shows either, and the object context a scorer
-    reads moves with them (validation scenes: 10 % of instances hold < 46 % of one object's
-    points, 10 % are off by > 6 cm in centroid). Points [N, 3] and normals [N, 3], world frame;
+    removal, instances by `CLUTTER_TRIAL_SEGMENTATION`), and the instance holding most of
+    the body's own rendered points is taken (the renderer's segmentation only says which
+    instance is the target: training data). Touching objects can merge into one instance and
+    one object can split in two; the ground-truth segment never shows either, and the object
+    context a scorer reads moves with them (validation scenes, Euclidean instances: 10 % of
+    instances hold < 46 % of one object's points, 10 % are off by > 6 cm in centroid). Points
+    [N, 3] and normals [N, 3], world frame;
     empty when no instance covers the body."""
     from scipy.spatial import cKDTree
 
@@ -141,7 +148,8 @@ def perceived_segment(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
 
     frames = rig_frames(world)
     scene = perceive(decode_views(views_from_frames(frames)), None,
-                     PerceptionOptions(compute_descriptors=False))
+                     PerceptionOptions(compute_descriptors=False,
+                                       segmentation=CLUTTER_TRIAL_SEGMENTATION))
     own, _ = rendered_clouds(world, [body], frames)[0]
     pts = scene.cloud.points_m
     ids = scene.instance_ids

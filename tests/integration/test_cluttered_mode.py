@@ -125,14 +125,18 @@ def test_bench_clutter_runs_end_to_end(stack: Stack, tmp_path) -> None:
         assert summary["trials"] == 2 and summary["oracle"] == []
         assert all(r.outcome in {"success", "no_candidate", "initial_collision", "dropped",
                                  "no_contact"} for r in records)
-        # A rerun resumes from the records; trials of another scorer model are not reused.
+        # A rerun resumes from the records; trials of another scorer model, or of a stack set
+        # otherwise, are not reused. Records without settings had the old defaults.
         path = tmp_path / "t.jsonl"
         again, _ = run_clutter_bench(client, "parallel", "validation", "loose", 2, 10_300,
-                                     records_path=path)
+                                     records_path=path, settings={"segmentation": "euclidean"})
         assert again == summary and len(path.read_text().splitlines()) == 2
         run_clutter_bench(client, "parallel", "validation", "loose", 2, 10_300,
                           records_path=path, scorer_weights="retrained.pt@0123456789ab")
         assert len(path.read_text().splitlines()) == 4
+        run_clutter_bench(client, "parallel", "validation", "loose", 2, 10_300,
+                          records_path=path, settings={"segmentation": "crease"})
+        assert len(path.read_text().splitlines()) == 6
         oracle, _ = run_clutter_bench(client, "parallel", "validation", "loose", 1, 10_300,
                                       mode="oracle_interface")
         assert ORACLE_GT_CLOUD in oracle["oracle"]
