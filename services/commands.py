@@ -275,6 +275,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
 
     from services.scorer.model import ModelConfig
     from services.scorer.train import (
+        CLUTTER_SEGMENTS,
         cached_dataset,
         concat_datasets,
         foreign_objects,
@@ -287,6 +288,9 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         training_jobs(args.suite or "joint", [], [], Path(args.out))
     except ValueError as exc:
         raise SystemExit(f"--suite: {exc}") from exc
+    if args.clutter_segment not in CLUTTER_SEGMENTS:
+        raise SystemExit(f"--clutter-segment '{args.clutter_segment}': expected one of "
+                         f"{', '.join(CLUTTER_SEGMENTS)}")
     try:
         weighted = training_roots(args.data)
     except ValueError as exc:
@@ -300,9 +304,10 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
                              f"split, e.g. {kind} {seed} ({split}); only training-split trials "
                              "may train a model")
     ds = concat_datasets([part for root, times in weighted
-                          for part in [cached_dataset(root, args.closing)] * times])
+                          for part in [cached_dataset(root, args.closing,
+                                                      args.clutter_segment)] * times])
     data = roots[0]
-    evals = {split: cached_dataset(data.parent / split, args.closing)
+    evals = {split: cached_dataset(data.parent / split, args.closing, args.clutter_segment)
              for split in ("validation", "heldout") if (data.parent / split).is_dir()}
     present = sorted(set(ds.hands.tolist()))
     hands = args.hands.split(",") if args.hands else present
@@ -459,6 +464,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--closing", action="store_true",
                    help="3 more channels per contact: where its hand point moves as the "
                         "fingers squeeze (cached apart, in hoi_closing.npz)")
+    t.add_argument("--clutter-segment", default="perceived",
+                   help="clutter trials' object cloud: perceived (perception's instance with "
+                        "the Euclidean clustering the served model was trained with), "
+                        "perceived_crease (with the crease segmentation perception serves) "
+                        "or rendered (the ground-truth pixels)")
     t.add_argument("--threads", type=int, default=2, help="torch threads")
     t.add_argument("--out", default=DEFAULT_WEIGHTS)
     t.set_defaults(func=cmd_scorer_train)

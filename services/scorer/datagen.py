@@ -129,10 +129,11 @@ def rendered_clouds(world: Any, bodies: list[int], frames: list[Any] | None = No
 CLUTTER_TRIAL_SEGMENTATION = "euclidean"
 
 
-def perceived_segment(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
+def perceived_segment(world: Any, body: int, segmentation: str = CLUTTER_TRIAL_SEGMENTATION,
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """The instance perception makes of ``body`` among its neighbours, as a served request
     sees it: the default rig's views go through the product's `perceive` (fusion, table
-    removal, instances by `CLUTTER_TRIAL_SEGMENTATION`), and the instance holding most of
+    removal, instances by ``segmentation``), and the instance holding most of
     the body's own rendered points is taken (the renderer's segmentation only says which
     instance is the target: training data). Touching objects can merge into one instance and
     one object can split in two; the ground-truth segment never shows either, and the object
@@ -148,8 +149,7 @@ def perceived_segment(world: Any, body: int) -> tuple[np.ndarray, np.ndarray]:
 
     frames = rig_frames(world)
     scene = perceive(decode_views(views_from_frames(frames)), None,
-                     PerceptionOptions(compute_descriptors=False,
-                                       segmentation=CLUTTER_TRIAL_SEGMENTATION))
+                     PerceptionOptions(compute_descriptors=False, segmentation=segmentation))
     own, _ = rendered_clouds(world, [body], frames)[0]
     pts = scene.cloud.points_m
     ids = scene.instance_ids

@@ -32,13 +32,22 @@ from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 OBJECT_SPACING_M = 0.003
 OBJECT_SAMPLES_MAX = 16384
 OBJECT_CLOUD = "rendered"
-# A clutter trial's object cloud: the instance perception makes of it ("perceived", as served)
-# or its ground-truth rendered pixels ("rendered").
+# A clutter trial's object cloud: the instance perception makes of it with the Euclidean
+# instances the served model's data was built with ("perceived"), with the crease
+# segmentation perception now serves ("perceived_crease"), or its ground-truth rendered
+# pixels ("rendered").
+CLUTTER_SEGMENTS = ("perceived", "perceived_crease", "rendered")
 CLUTTER_SEGMENT = "perceived"
-# What a cached HOI dataset was built with; a cache made otherwise is rebuilt.
-HOI_CACHE_VERSION = (f"hoi/7 uncapped-counts object-context grasp-frame random-subset "
-                     f"delta_d={DELTA_D_M} spacing={OBJECT_SPACING_M} max_contacts=64 "
-                     f"cloud={OBJECT_CLOUD} clutter-segment={CLUTTER_SEGMENT}")
+
+
+def hoi_cache_version(clutter_segment: str = CLUTTER_SEGMENT) -> str:
+    """What a cached HOI dataset was built with; a cache made otherwise is rebuilt."""
+    return (f"hoi/7 uncapped-counts object-context grasp-frame random-subset "
+            f"delta_d={DELTA_D_M} spacing={OBJECT_SPACING_M} max_contacts=64 "
+            f"cloud={OBJECT_CLOUD} clutter-segment={clutter_segment}")
+
+
+HOI_CACHE_VERSION = hoi_cache_version()
 
 
 @dataclass
@@ -104,6 +113,7 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
     spec = ObjectSpec(kind, seed, object_split(kind, seed))
     if source == "rendered":
         from services.scorer.datagen import (
+            CLUTTER_TRIAL_SEGMENTATION,
             add_neighbours,
             perceived_segment,
             rendered_object_cloud,
@@ -113,11 +123,12 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
         with World() as world:
             body = world.add_object(spec, position_m, orientation_xyzw)
             add_neighbours(world, neighbours or [])
-            if neighbours and segment == "perceived":
-                return perceived_segment(world, body)
-            if segment not in ("perceived", "rendered"):
-                raise ValueError(f"clutter segment '{segment}': expected 'perceived' or "
-                                 "'rendered'")
+            if segment not in CLUTTER_SEGMENTS:
+                raise ValueError(f"clutter segment '{segment}': expected one of "
+                                 f"{', '.join(CLUTTER_SEGMENTS)}")
+            if neighbours and segment != "rendered":
+                return perceived_segment(world, body, "crease" if segment.endswith("_crease")
+                                         else CLUTTER_TRIAL_SEGMENTATION)
             return rendered_object_cloud(world, body)
     if neighbours:
         raise ValueError("a clutter trial's object cloud is rendered (source='rendered')")
@@ -132,14 +143,16 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
     return np.asarray(pts), np.asarray(mesh.face_normals[faces])
 
 
-def _group_cloud(key: tuple, source: str = OBJECT_CLOUD) -> tuple[np.ndarray, np.ndarray]:
+def _group_cloud(key: tuple, source: str = OBJECT_CLOUD, segment: str = CLUTTER_SEGMENT,
+                 ) -> tuple[np.ndarray, np.ndarray]:
     kind, seed, pos, quat, neighbours = key
     return object_cloud(kind, seed, pos, quat, source=source,
-                        neighbours=json.loads(neighbours))
+                        neighbours=json.loads(neighbours), segment=segment)
 
 
 def build_dataset(records: list[dict[str, Any]], workers: int = 2,
-                  source: str = OBJECT_CLOUD, closing: bool = False) -> HoiDataset:
+                  source: str = OBJECT_CLOUD, closing: bool = False,
+                  clutter_segment: str = CLUTTER_SEGMENT) -> HoiDataset:
     """The HOI of every record against its object cloud from ``source`` (see
     `object_cloud`). The clouds (rendered: ~0.15 s per object pose) are made by ``workers``
     processes; progress goes to stderr. ``closing``: 3 more channels per contact, where its
@@ -154,7 +167,8 @@ def build_dataset(records: list[dict[str, Any]], workers: int = 2,
     scenes = list(dict.fromkeys(key[1:] for key in groups))
     made: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
     with ProcessPoolExecutor(max(1, workers)) as pool:
-        clouds_made = pool.map(partial(_group_cloud, source=source), scenes, chunksize=8)
+        clouds_made = pool.map(partial(_group_cloud, source=source, segment=clutter_segment),
+                               scenes, chunksize=8)
         for i, (key, cloud) in enumerate(zip(scenes, clouds_made, strict=True)):
             made[key] = cloud
             if (i + 1) % 100 == 0 or i + 1 == len(scenes):
@@ -216,14 +230,14 @@ def foreign_objects(records: list[dict[str, Any]], split: str = "train") -> list
                   if object_split(k, s) != split)
 
 
-def save_dataset(ds: HoiDataset, path: Path) -> None:
+def save_dataset(ds: HoiDataset, path: Path, version: str = HOI_CACHE_VERSION) -> None:
     """Written beside ``path`` and renamed over it: a reader (another training process) sees
     the old cache or the new one, never half a file."""
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
     np.savez_compressed(tmp, features=ds.features, mask=ds.mask, labels=ds.labels,
                         hands=ds.hands, cgr_probability=ds.cgr_probability,
                         up_grasp=ds.up_grasp, object_grasp=ds.object_grasp, counts=ds.counts,
-                        version=np.array(HOI_CACHE_VERSION))
+                        version=np.array(version))
     os.replace(tmp, path)
 
 
@@ -452,19 +466,28 @@ def force_closure_score(ds: HoiDataset) -> np.ndarray:
     return both.reshape(len(ds), -1).max(axis=1).clip(-1, 1)
 
 
-def cached_dataset(root: Path, closing: bool = False) -> HoiDataset:
+def cached_dataset(root: Path, closing: bool = False,
+                   clutter_segment: str = CLUTTER_SEGMENT) -> HoiDataset:
     """The HOI dataset of a split's shards, cached in ``root/hoi.npz`` (with the closing
-    channels: ``hoi_closing.npz``) until a shard changes."""
-    cache = root / ("hoi_closing.npz" if closing else "hoi.npz")
+    channels: ``hoi_closing.npz``; clutter trials segmented otherwise than `CLUTTER_SEGMENT`:
+    ``hoi[_closing]_<segment>.npz``) until a shard changes."""
+    if clutter_segment not in CLUTTER_SEGMENTS:
+        raise ValueError(f"clutter segment '{clutter_segment}': expected one of "
+                         f"{', '.join(CLUTTER_SEGMENTS)}")
+    name = "hoi_closing" if closing else "hoi"
+    if clutter_segment != CLUTTER_SEGMENT:
+        name += f"_{clutter_segment}"
+    cache = root / f"{name}.npz"
+    version = hoi_cache_version(clutter_segment)
     shards = list(root.glob("*/shard_*.jsonl"))
     if cache.is_file() and shards and cache.stat().st_mtime > max(
             p.stat().st_mtime for p in shards):
         with np.load(cache, allow_pickle=False) as z:
-            current = "version" in z and str(z["version"]) == HOI_CACHE_VERSION
+            current = "version" in z and str(z["version"]) == version
         if current:
             return load_dataset(cache)
-    ds = build_dataset(load_records(root), closing=closing)
-    save_dataset(ds, cache)
+    ds = build_dataset(load_records(root), closing=closing, clutter_segment=clutter_segment)
+    save_dataset(ds, cache, version)
     return ds
 
 
