@@ -77,3 +77,20 @@ def test_gen_data_refuses_an_unknown_scene_kind_and_clutter_on_the_mesh():
         run_shard("parallel", 0, 1, 0, "train", scenes="kitchen")
     with pytest.raises(ValueError, match="rendered"):
         run_shard("parallel", 0, 1, 0, "train", candidates_from="mesh", scenes="clutter")
+
+
+def test_clutter_segments_are_named_and_cached_apart(resting_box, tmp_path):
+    from services.scorer.train import HOI_CACHE_VERSION, cached_dataset, hoi_cache_version
+
+    pos, quat, _ = resting_box
+    beside = [{"kind": "box", "seed": 4, "position_m": [pos[0] + 0.08, pos[1], pos[2]],
+               "orientation_xyzw": list(quat)}]
+    with pytest.raises(ValueError, match="perceived, perceived_crease, rendered"):
+        object_cloud("box", 3, pos, quat, neighbours=beside, segment="watershed")
+    with pytest.raises(ValueError, match="perceived_crease"):
+        cached_dataset(tmp_path, clutter_segment="watershed")
+    # a cache of crease-segmented clutter trials is never taken for one of the served data
+    assert hoi_cache_version() == HOI_CACHE_VERSION
+    assert hoi_cache_version("perceived_crease") != HOI_CACHE_VERSION
+    crease, _ = object_cloud("box", 3, pos, quat, neighbours=beside, segment="perceived_crease")
+    assert len(crease) > 100
