@@ -132,7 +132,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     from adavlg.client import GraspClient
     from services.gateway.orchestrator import ROBUST_TOP
     from services.mapper.server import TABLE_SKIM
-    from services.perception.server import SEGMENTATION
+    from services.perception.instances import DEFAULT_SEGMENTATION
     from services.runtime.config import env_int, env_str, gateway_http_url, service_addr
     from services.stack import running_stack
     from sim_harness.loop import run_clutter_bench, table_markdown
@@ -159,7 +159,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     # likewise the mapper's table-skimming depth for low objects
     table_skim = env_str("ADAVLG_MAPPER_TABLE_SKIM", TABLE_SKIM)
     # and perception's instance segmentation
-    segmentation = env_str("ADAVLG_PERCEPTION_SEGMENTATION", SEGMENTATION)
+    segmentation = env_str("ADAVLG_PERCEPTION_SEGMENTATION", DEFAULT_SEGMENTATION)
+    settings = {"robust_top": robust_top, "table_skim": table_skim, "segmentation": segmentation}
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -168,10 +169,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                 summary, _ = run_clutter_bench(client, hand, args.split, level, args.scenes,
                                                args.seed, mode=args.mode, image_dir=image_dir,
                                                records_path=records_path, ranking=args.ranking,
-                                               scorer_weights=weights, settings={
-                                                   "robust_top": robust_top,
-                                                   "table_skim": table_skim,
-                                                   "segmentation": segmentation})
+                                               scorer_weights=weights, settings=settings)
                 if summary["ranking"] not in ("", args.ranking):
                     raise SystemExit(f"asked for ranking {args.ranking}, the stack ranked by "
                                      f"{summary['ranking']}: restart it (or stop it and let "
@@ -275,8 +273,8 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
 
     from services.scorer.model import ModelConfig
     from services.scorer.train import (
-        CLUTTER_SEGMENTS,
         cached_dataset,
+        check_clutter_segment,
         concat_datasets,
         foreign_objects,
         load_records,
@@ -288,9 +286,10 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         training_jobs(args.suite or "joint", [], [], Path(args.out))
     except ValueError as exc:
         raise SystemExit(f"--suite: {exc}") from exc
-    if args.clutter_segment not in CLUTTER_SEGMENTS:
-        raise SystemExit(f"--clutter-segment '{args.clutter_segment}': expected one of "
-                         f"{', '.join(CLUTTER_SEGMENTS)}")
+    try:
+        check_clutter_segment(args.clutter_segment)
+    except ValueError as exc:
+        raise SystemExit(f"--clutter-segment: {exc}") from exc
     try:
         weighted = training_roots(args.data)
     except ValueError as exc:

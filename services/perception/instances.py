@@ -130,6 +130,12 @@ SEGMENTATIONS = ("euclidean", "crease")
 DEFAULT_SEGMENTATION = "crease"
 
 
+def check_segmentation(method: str) -> None:
+    """Raises ValueError naming the accepted segmentations unless ``method`` is one."""
+    if method not in SEGMENTATIONS:
+        raise ValueError(f"segmentation '{method}': expected one of {', '.join(SEGMENTATIONS)}")
+
+
 def segment_instances(points: np.ndarray, is_table: np.ndarray, plane: Plane | None,
                       table_clearance_m: float = 0.006, radius_m: float = 0.008,
                       min_points: int = 30, normals: np.ndarray | None = None,
@@ -137,8 +143,7 @@ def segment_instances(points: np.ndarray, is_table: np.ndarray, plane: Plane | N
     """Instance id per point (0 = table/background): clusters of what stands on the table,
     by ``method``: "euclidean" (``radius_m`` connected components) or "crease"
     (`crease_clusters`, needs ``normals``)."""
-    if method not in SEGMENTATIONS:
-        raise ValueError(f"segmentation '{method}': expected one of {', '.join(SEGMENTATIONS)}")
+    check_segmentation(method)
     above = ~is_table
     if plane is not None:
         above &= plane.height(points) > table_clearance_m

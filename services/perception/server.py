@@ -15,23 +15,22 @@ from services.perception.cgr import CgrOptions
 from services.perception.core import PerceptionOptions, Scene, perceive
 from services.perception.features import Backbone, make_backbone
 from services.perception.fusion import DEFAULT_WORKSPACE_M
-from services.perception.instances import DEFAULT_SEGMENTATION, SEGMENTATIONS
+from services.perception.instances import DEFAULT_SEGMENTATION, check_segmentation
 from services.perception.views import decode_views
 from services.runtime.config import env_float, env_int, env_str
 from services.runtime.errors import UnimplementedError
 from services.runtime.interceptors import current_request_id
 from services.runtime.server import ServiceDefinition
 
-# Instance segmentation (instances.SEGMENTATIONS; docs/results/segmentation.md).
-SEGMENTATION = DEFAULT_SEGMENTATION
-
 
 def segmentation() -> str:
-    """The served segmentation, ``ADAVLG_PERCEPTION_SEGMENTATION`` (euclidean/crease)."""
-    method = env_str("ADAVLG_PERCEPTION_SEGMENTATION", SEGMENTATION)
-    if method not in SEGMENTATIONS:
-        raise ValueError(f"ADAVLG_PERCEPTION_SEGMENTATION: segmentation '{method}': expected "
-                         f"one of {', '.join(SEGMENTATIONS)}")
+    """The served instance segmentation, ``ADAVLG_PERCEPTION_SEGMENTATION`` (euclidean/crease;
+    default `instances.DEFAULT_SEGMENTATION`, docs/results/segmentation.md)."""
+    method = env_str("ADAVLG_PERCEPTION_SEGMENTATION", DEFAULT_SEGMENTATION)
+    try:
+        check_segmentation(method)
+    except ValueError as exc:
+        raise ValueError(f"ADAVLG_PERCEPTION_SEGMENTATION: {exc}") from exc
     return method
 
 

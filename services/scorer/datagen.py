@@ -123,24 +123,18 @@ def rendered_clouds(world: Any, bodies: list[int], frames: list[Any] | None = No
     return out
 
 
-# The segmentation of the clutter-trial HOIs the served model was trained on (perception then
-# served Euclidean clusters): a cached dataset rebuilt on another machine stays the same one.
-# Trials segmented the way perception now serves ("crease") would be a new dataset.
-CLUTTER_TRIAL_SEGMENTATION = "euclidean"
-
-
-def perceived_segment(world: Any, body: int, segmentation: str = CLUTTER_TRIAL_SEGMENTATION,
+def perceived_segment(world: Any, body: int, segmentation: str,
                       ) -> tuple[np.ndarray, np.ndarray]:
     """The instance perception makes of ``body`` among its neighbours, as a served request
     sees it: the default rig's views go through the product's `perceive` (fusion, table
-    removal, instances by ``segmentation``), and the instance holding most of
-    the body's own rendered points is taken (the renderer's segmentation only says which
-    instance is the target: training data). Touching objects can merge into one instance and
-    one object can split in two; the ground-truth segment never shows either, and the object
-    context a scorer reads moves with them (validation scenes, Euclidean instances: 10 % of
-    instances hold < 46 % of one object's points, 10 % are off by > 6 cm in centroid). Points
-    [N, 3] and normals [N, 3], world frame;
-    empty when no instance covers the body."""
+    removal, instances by ``segmentation``, see `train.CLUTTER_SEGMENTS`), and the instance
+    holding most of the body's own rendered points is taken (the renderer's segmentation only
+    says which instance is the target: training data). Touching objects can merge into one
+    instance and one object can split in two; the ground-truth segment never shows either,
+    and the object context a scorer reads moves with them (validation scenes, Euclidean
+    instances: 10 % of instances hold < 46 % of one object's points, 10 % are off by > 6 cm
+    in centroid). Points [N, 3] and normals [N, 3], world frame; empty when no instance
+    covers the body."""
     from scipy.spatial import cKDTree
 
     from services.perception.core import PerceptionOptions, perceive

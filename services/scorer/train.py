@@ -32,12 +32,21 @@ from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 OBJECT_SPACING_M = 0.003
 OBJECT_SAMPLES_MAX = 16384
 OBJECT_CLOUD = "rendered"
-# A clutter trial's object cloud: the instance perception makes of it with the Euclidean
-# instances the served model's data was built with ("perceived"), with the crease
-# segmentation perception now serves ("perceived_crease"), or its ground-truth rendered
-# pixels ("rendered").
-CLUTTER_SEGMENTS = ("perceived", "perceived_crease", "rendered")
+# A clutter trial's object cloud -> the perception segmentation that makes it: the instance
+# perception makes of the object with the Euclidean clusters it served when the data was made
+# ("perceived", what F was trained on, so its caches rebuild the same), with the crease
+# segmentation it serves now ("perceived_crease", H), or the ground-truth rendered pixels
+# ("rendered", no segmentation).
+CLUTTER_SEGMENTS: dict[str, str | None] = {"perceived": "euclidean",
+                                           "perceived_crease": "crease", "rendered": None}
 CLUTTER_SEGMENT = "perceived"
+
+
+def check_clutter_segment(segment: str) -> None:
+    """Raises ValueError naming the accepted clutter segments unless ``segment`` is one."""
+    if segment not in CLUTTER_SEGMENTS:
+        raise ValueError(f"clutter segment '{segment}': expected one of "
+                         f"{', '.join(CLUTTER_SEGMENTS)}")
 
 
 def hoi_cache_version(clutter_segment: str = CLUTTER_SEGMENT) -> str:
@@ -113,7 +122,6 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
     spec = ObjectSpec(kind, seed, object_split(kind, seed))
     if source == "rendered":
         from services.scorer.datagen import (
-            CLUTTER_TRIAL_SEGMENTATION,
             add_neighbours,
             perceived_segment,
             rendered_object_cloud,
@@ -123,12 +131,10 @@ def object_cloud(kind: str, seed: int, position_m: tuple, orientation_xyzw: tupl
         with World() as world:
             body = world.add_object(spec, position_m, orientation_xyzw)
             add_neighbours(world, neighbours or [])
-            if segment not in CLUTTER_SEGMENTS:
-                raise ValueError(f"clutter segment '{segment}': expected one of "
-                                 f"{', '.join(CLUTTER_SEGMENTS)}")
-            if neighbours and segment != "rendered":
-                return perceived_segment(world, body, "crease" if segment.endswith("_crease")
-                                         else CLUTTER_TRIAL_SEGMENTATION)
+            check_clutter_segment(segment)
+            segmentation = CLUTTER_SEGMENTS[segment]
+            if neighbours and segmentation is not None:
+                return perceived_segment(world, body, segmentation)
             return rendered_object_cloud(world, body)
     if neighbours:
         raise ValueError("a clutter trial's object cloud is rendered (source='rendered')")
@@ -471,9 +477,7 @@ def cached_dataset(root: Path, closing: bool = False,
     """The HOI dataset of a split's shards, cached in ``root/hoi.npz`` (with the closing
     channels: ``hoi_closing.npz``; clutter trials segmented otherwise than `CLUTTER_SEGMENT`:
     ``hoi[_closing]_<segment>.npz``) until a shard changes."""
-    if clutter_segment not in CLUTTER_SEGMENTS:
-        raise ValueError(f"clutter segment '{clutter_segment}': expected one of "
-                         f"{', '.join(CLUTTER_SEGMENTS)}")
+    check_clutter_segment(clutter_segment)
     name = "hoi_closing" if closing else "hoi"
     if clutter_segment != CLUTTER_SEGMENT:
         name += f"_{clutter_segment}"
