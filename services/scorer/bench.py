@@ -123,6 +123,30 @@ def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
             "requests": len(jobs), "candidates_per_request": candidates_per_request}
 
 
+SPEED_SETTINGS = ((1, 1), (2, 1), (1, 2))  # (torch threads, requests in flight)
+
+
+def throughput_runs(model: torch.nn.Module, jobs: list[tuple], repeats: int = 5,
+                    settings: tuple[tuple[int, int], ...] = SPEED_SETTINGS,
+                    ) -> list[dict[str, Any]]:
+    """`throughput` of every (threads, concurrency) setting, ``repeats`` passes each, the
+    settings taking turns so that a slow spell of the machine (a shared VM's speed drifts by
+    tens of percent within minutes) hits them alike. Per setting: the median pass as
+    ``candidates_per_s``, every pass in ``candidates_per_s_runs``."""
+    runs: dict[tuple[int, int], list[dict[str, float]]] = {s: [] for s in settings}
+    for _ in range(repeats):
+        for threads, concurrency in settings:
+            runs[(threads, concurrency)].append(
+                throughput(model, jobs, threads=threads, concurrency=concurrency))
+    out = []
+    for passes in runs.values():
+        rates = [p["candidates_per_s"] for p in passes]
+        median = passes[int(np.argsort(rates)[len(rates) // 2])]
+        out.append({**median, "candidates_per_s": float(np.median(rates)),
+                    "candidates_per_s_runs": rates, "repeats": len(rates)})
+    return out
+
+
 def roc_points(score: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(false-positive rate, true-positive rate) over every threshold, high to low."""
     order = np.argsort(-score, kind="stable")
@@ -160,7 +184,7 @@ def plot_roc(curves: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]],
 
 
 def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None,
-                     ) -> dict[str, Any]:
+                     speed_repeats: int = 5) -> dict[str, Any]:
     records = {split: load_records(data_root / split) for split in SPLITS
                if (data_root / split).is_dir()}
     hands = sorted({r["hand"] for recs in records.values() for r in recs})
@@ -199,13 +223,20 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
         plot_roc(curves, roc_png)
     jobs = service_requests(data_root / ("heldout" if "heldout" in data else next(iter(data))))
     model = models[weights]
-    speed = [throughput(model, jobs, threads=t, concurrency=c)
-             for t, c in ((1, 1), (2, 1), (1, 2))]
+    speed = throughput_runs(model, jobs, repeats=speed_repeats)
     # The figure that counts is the service as deployed: one thread per request, as many
     # requests in flight as there are cores (2 here).
-    served = speed[2]
+    served = speed[SPEED_SETTINGS.index((1, 2))]
     return {"rows": rows, "candidates_per_s": served["candidates_per_s"], "speed": speed,
             "models": {k: {h: str(p) for h, p in v.items()} for k, v in kinds.items()}}
+
+
+def _spread(setting: dict[str, Any]) -> str:
+    """' (min-max/s over N passes)' for a setting measured more than once, else ''."""
+    runs = setting.get("candidates_per_s_runs", [])
+    if len(runs) < 2:
+        return ""
+    return f" ({min(runs):,.0f}-{max(runs):,.0f}/s over {len(runs)} passes)"
 
 
 def markdown(result: dict[str, Any], roc_png_name: str = "scorer.png") -> str:
@@ -222,8 +253,10 @@ def markdown(result: dict[str, Any], roc_png_name: str = "scorer.png") -> str:
              f"{sp[0]['candidates']} in all): **{result['candidates_per_s']:,.0f} candidates/s** "
              "as served (one thread per request, 2 requests in flight on the 2 cores); "
              + "; ".join(f"{s['candidates_per_s']:,.0f}/s with {s['torch_threads']} thread(s) "
-                         f"x {s['concurrent_requests']} request(s) in flight" for s in sp)
-             + ".", "",
+                         f"x {s['concurrent_requests']} request(s) in flight"
+                         + _spread(s) for s in sp)
+             + ". Each figure is the median of the timed passes (range in brackets); the "
+             "settings take turns, pass by pass.", "",
              "| hand | split | model | trials | positive | accuracy | balanced acc. | ROC-AUC |",
              "|---|---|---|---|---|---|---|---|"]
     for r in sorted(result["rows"], key=lambda r: (r["split"], r["hand"], r["model"])):
