@@ -255,7 +255,7 @@ def markdown(result: dict[str, Any], roc_png_name: str = "scorer.png") -> str:
              + "; ".join(f"{s['candidates_per_s']:,.0f}/s with {s['torch_threads']} thread(s) "
                          f"x {s['concurrent_requests']} request(s) in flight"
                          + _spread(s) for s in sp)
-             + ". Each figure is the median of the timed passes (range in brackets); the "
+             + ". Each figure is the median of its timed passes (their range in parentheses); the "
              "settings take turns, pass by pass.", "",
              "| hand | split | model | trials | positive | accuracy | balanced acc. | ROC-AUC |",
              "|---|---|---|---|---|---|---|---|"]
