@@ -72,16 +72,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.bench_name == "scorer":
         import torch
 
-        from services.scorer.bench import markdown, run_scorer_bench, write
+        from services.scorer.bench import SPEED_REPEATS, markdown, run_scorer_bench, write
 
-        if args.speed_repeats < 1:
-            raise SystemExit(f"--speed-repeats: {args.speed_repeats} is not a positive count")
+        repeats = SPEED_REPEATS if args.speed_repeats is None else args.speed_repeats
+        if repeats < 1:
+            raise SystemExit(f"--speed-repeats: {repeats} is not a positive count")
         torch.set_num_threads(2)
         weights = Path(args.weights)
         result = {"bench": "scorer", **run_provenance(), "weights": str(weights),
                   "command": " ".join(["adavlg", "bench", "scorer", *args.argv_tail]),
                   **run_scorer_bench(weights, Path(args.data), out.with_suffix(".png"),
-                                     speed_repeats=args.speed_repeats)}
+                                     speed_repeats=repeats)}
         write(result, out)
         print(markdown(result, out.with_suffix(".png").name))
         return 0
@@ -521,8 +522,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=None, help="result JSON (default docs/results/NAME.json)")
     p.add_argument("--hands", default=None, help="mapper: comma-separated hands")
     p.add_argument("--repeats", type=int, default=20)
-    p.add_argument("--speed-repeats", type=int, default=5,
-                   help="scorer: timed passes per speed setting (the median is reported)")
+    p.add_argument("--speed-repeats", type=int, default=None,
+                   help="scorer: timed passes per speed setting, the median reported "
+                        "(default services.scorer.bench.SPEED_REPEATS, 5)")
     p.add_argument("--hand", default=None, help="clutter: hand(s), comma-separated")
     p.add_argument("--level", default=None, help="clutter: dense,random,loose (default all)")
     p.add_argument("--split", default="heldout", choices=["train", "validation", "heldout"])

@@ -124,26 +124,26 @@ def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
 
 
 SPEED_SETTINGS = ((1, 1), (2, 1), (1, 2))  # (torch threads, requests in flight)
+SPEED_REPEATS = 5  # timed passes per setting
 
 
-def throughput_runs(model: torch.nn.Module, jobs: list[tuple], repeats: int = 5,
+def throughput_runs(model: torch.nn.Module, jobs: list[tuple], repeats: int = SPEED_REPEATS,
                     settings: tuple[tuple[int, int], ...] = SPEED_SETTINGS,
                     ) -> list[dict[str, Any]]:
     """`throughput` of every (threads, concurrency) setting, ``repeats`` passes each, the
     settings taking turns so that a slow spell of the machine (a shared VM's speed drifts by
-    tens of percent within minutes) hits them alike. Per setting: the median pass as
-    ``candidates_per_s``, every pass in ``candidates_per_s_runs``."""
-    runs: dict[tuple[int, int], list[dict[str, float]]] = {s: [] for s in settings}
+    tens of percent within minutes) hits them alike. Per setting: its median pass (the upper
+    middle one for an even count), with every pass's rate in ``candidates_per_s_runs``."""
+    runs: dict[tuple[int, int], list[dict[str, Any]]] = {s: [] for s in settings}
     for _ in range(repeats):
         for threads, concurrency in settings:
             runs[(threads, concurrency)].append(
                 throughput(model, jobs, threads=threads, concurrency=concurrency))
     out = []
     for passes in runs.values():
-        rates = [p["candidates_per_s"] for p in passes]
-        median = passes[int(np.argsort(rates)[len(rates) // 2])]
-        out.append({**median, "candidates_per_s": float(np.median(rates)),
-                    "candidates_per_s_runs": rates, "repeats": len(rates)})
+        median = sorted(passes, key=lambda p: p["candidates_per_s"])[len(passes) // 2]
+        out.append({**median, "candidates_per_s_runs": [p["candidates_per_s"] for p in passes],
+                    "repeats": len(passes)})
     return out
 
 
@@ -184,7 +184,7 @@ def plot_roc(curves: dict[tuple[str, str, str], tuple[np.ndarray, np.ndarray]],
 
 
 def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None,
-                     speed_repeats: int = 5) -> dict[str, Any]:
+                     speed_repeats: int = SPEED_REPEATS) -> dict[str, Any]:
     records = {split: load_records(data_root / split) for split in SPLITS
                if (data_root / split).is_dir()}
     hands = sorted({r["hand"] for recs in records.values() for r in recs})
