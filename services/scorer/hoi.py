@@ -12,16 +12,20 @@ across hands in base-frame coordinates). The world frame adds one thing: which w
 pulls (``up_grasp``), since a grasp that holds an object from above can drop it from the side.
 
 One KD-tree over the object answers every hand point of every candidate at once (bounded by
-delta_d), so the cost grows with contacts, not with hand x object point pairs.
+delta_d), so the cost grows with contacts, not with hand x object point pairs. The tree is
+pykdtree's: the same exact nearest neighbours as scipy's cKDTree, its queries a third faster
+here (they are most of the HOI's time).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
-from scipy.spatial import cKDTree
+from pykdtree.kdtree import KDTree
+from threadpoolctl import ThreadpoolController
 
 from services.hands.model import HandModel
 
@@ -63,7 +67,22 @@ def _expand(start: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         start[ids][owner]
 
 
-def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarray,
+@cache
+def _openmp() -> ThreadpoolController:
+    """The OpenMP runtimes loaded so far -- pykdtree's among them (imported above)."""
+    return ThreadpoolController().select(user_api="openmp")
+
+
+def _query(tree: KDTree, points: np.ndarray, bound_m: float, workers: int,
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """(distance, index) of each point's nearest tree point within ``bound_m`` (inf and
+    len(tree) beyond it), on ``workers`` OpenMP threads."""
+    with _openmp().limit(limits=workers):
+        return tree.query(np.ascontiguousarray(points, np.float64), k=1,
+                          distance_upper_bound=bound_m)
+
+
+def _near(tree: KDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarray,
           centre_link: np.ndarray, reach_m: np.ndarray, ids: np.ndarray, workers: int = 1,
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The (k, ids) rows whose sphere -- centre in frame ``link`` of candidate ``k``, radius
@@ -71,8 +90,7 @@ def _near(tree: cKDTree, T_world_link: np.ndarray, k: np.ndarray, link: np.ndarr
     distance from each kept centre to its nearest object point."""
     Tw = T_world_link[k, link]
     c_w = np.einsum("nij,nj->ni", Tw[:, :3, :3], centre_link) + Tw[:, :3, 3]
-    d, _ = tree.query(c_w, k=1, distance_upper_bound=float(reach_m.max(initial=0.0)),
-                      workers=workers)
+    d, _ = _query(tree, c_w, float(reach_m.max(initial=0.0)), workers)
     keep = d <= reach_m
     return k[keep], ids[keep], d[keep]
 
@@ -120,11 +138,12 @@ def squeeze_target(q_full: np.ndarray, q_preshape: np.ndarray,
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
                 T_base_grasp: np.ndarray, object_points_m: np.ndarray,
                 object_normals: np.ndarray, delta_d_m: float = DELTA_D_M,
-                max_contacts: int = 64, tree: cKDTree | None = None, workers: int = 1,
+                max_contacts: int = 64, workers: int = 1,
                 q_closing: np.ndarray | None = None) -> HoiBatch:
     """HOI of K candidates against one object cloud (world frame), in each candidate's grasp
     frame ``T_base_grasp`` (see `grasp_frames`); ``workers`` threads for the
-    nearest-neighbour queries. With ``q_closing`` [K, n] (e.g. the squeeze target
+    nearest-neighbour queries (in the calling thread only: concurrent requests each keep
+    their own count). With ``q_closing`` [K, n] (e.g. the squeeze target
     q_full + (q_full - q_preshape) the harness closes toward), ``closing`` holds where each
     contact's hand point goes from q_full to it."""
     T = np.asarray(T_world_base, np.float64)
@@ -140,9 +159,8 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     closing = None if q_closing is None else np.zeros((K, max_contacts, 3), np.float32)
     if K == 0 or len(obj_p) == 0:
         return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g, closing)
-    # Bigger, unbalanced leaves: the queries are short-range and spatially coherent, so fewer
-    # node visits beat tighter boxes (about 6 % faster here than the defaults).
-    tree = tree or cKDTree(obj_p, leafsize=64, balanced_tree=False)
+    # leaves of 16: faster queries here than 8, 32 or 64
+    tree = KDTree(np.ascontiguousarray(obj_p), leafsize=16)
     T_base_link = hand.link_poses(np.asarray(q_full), hand.geom_links)  # [K, L, 4, 4]
     T_world_link = T[:, None] @ T_base_link
     # Most of the hand of most candidates is nowhere near the object. Bounding spheres skip it
@@ -167,7 +185,7 @@ def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
     k_all = k_q[pair]
     Tw = T_world_link[k_all, hand.surface_link_index[p_all], :3]  # [n, 3, 4]: R | t rows only
     pts_w = np.einsum("nij,nj->ni", Tw[:, :, :3], hand.surface_xyz_link[p_all]) + Tw[:, :, 3]
-    dist, o_idx = tree.query(pts_w, k=1, distance_upper_bound=delta_d_m, workers=workers)
+    dist, o_idx = _query(tree, pts_w, delta_d_m, workers)
     hit = np.flatnonzero(np.isfinite(dist))
     if not len(hit):
         return HoiBatch(feats, mask, np.zeros(K, np.int32), up, obj_g, closing)

@@ -114,3 +114,44 @@ def test_closing_displacement_points_each_jaw_toward_the_other() -> None:
     assert np.allclose(move[:, 1:], 0.0, atol=1e-6)
     assert (np.sign(move[:, 0]) == -np.sign(c[:, 6])).all()  # hand point x: its side
     assert not hoi.closing[0][~hoi.mask[0]].any()
+
+
+def test_query_threads_are_set_per_call_and_left_as_they_were() -> None:
+    """``workers`` sets the nearest-neighbour threads of that call only: a request in another
+    thread asking for one thread neither changes this thread's count nor the contacts."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from services.scorer import hoi as hoi_module
+
+    hand = load_hand("parallel")
+    pts, nrm = box_surface(np.array([0.04, 0.06, 0.08]), spacing_m=0.002)
+    cgr = CGRs(np.array([[-0.02, 0.0, 0.06]]), np.array([[0.0, 0.0, -1.0]]),
+               np.array([[1.0, 0.0, 0.0]]), np.array([0.04]), np.array([1.0]))
+    m = map_grasps(cgr, hand, constraints=MapperConstraints(),
+                   options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False))
+    frames = grasp_frames(hand, [m.grasp_type_names[m.grasp_type_index[0]]], np.array([0.04]))
+    controller = hoi_module._openmp()
+    before = [lib["num_threads"] for lib in controller.info()]
+
+    def run(workers: int) -> tuple[np.ndarray, list[int]]:
+        seen: list[int] = []
+        query = hoi_module.KDTree.query
+
+        class Spy(hoi_module.KDTree):  # records the thread count each query runs with
+            def query(self, *args, **kwargs):  # type: ignore[override]
+                seen.extend(lib["num_threads"] for lib in controller.info())
+                return query(self, *args, **kwargs)
+
+        hoi_module.KDTree, real = Spy, hoi_module.KDTree
+        try:
+            hoi = extract_hoi(hand, m.T_world_base, m.q_full, frames, pts, nrm, workers=workers)
+        finally:
+            hoi_module.KDTree = real
+        return hoi.features, seen
+
+    with ThreadPoolExecutor(1) as pool:
+        one, seen_one = pool.submit(run, 1).result()
+    two, seen_two = run(2)
+    assert seen_one and set(seen_one) == {1} and set(seen_two) == {2}
+    assert np.array_equal(one, two)
+    assert [lib["num_threads"] for lib in controller.info()] == before
