@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import asyncio
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import grpc
 import numpy as np
 
-from adavlg.codecs import InvalidArgumentError, from_ndarray, is_set, pose_to_matrix, to_ndarray
+from adavlg.codecs import InvalidArgumentError, from_ndarray, is_set, poses_to_matrices, to_ndarray
 from adavlg.v1 import scorer_pb2 as pb
 from adavlg.v1 import scorer_pb2_grpc as pb_grpc
+from adavlg.v1 import types_pb2 as types_pb
 from services.runtime.config import env_int, env_str
 from services.runtime.errors import NotFoundError, UnimplementedError
 from services.runtime.interceptors import current_request_id
@@ -29,6 +31,47 @@ def outward_normals(points_m: np.ndarray) -> np.ndarray:
     flip = np.einsum("ij,ij->i", n, pts - pts.mean(axis=0)) < 0
     n[flip] *= -1
     return n
+
+
+def candidate_joints(hand_name: str, joint_names: Sequence[str],
+                     candidates: Sequence[types_pb.HandGrasp], preshape: bool,
+                     model_version: str = "",
+                     ) -> tuple[np.ndarray, np.ndarray | None]:
+    """q_full [K, n] in the hand's joint order (joints a candidate leaves out stay 0) and, with
+    ``preshape``, the preshape it closes from, each candidate naming its own joint order;
+    decoded with numpy per distinct name list (a request has a few), not per candidate."""
+    index = {n: i for i, n in enumerate(joint_names)}
+    K, n = len(candidates), len(joint_names)
+    names = [tuple(g.joint_names) for g in candidates]
+    n_names = np.array([len(t) for t in names], np.int64)
+    fields = [("joint_positions", "must match joint_names")]
+    if preshape:
+        fields.append(("preshape_joint_positions",
+                       f"this scorer model ({model_version}) needs the open preshape the hand "
+                       "closes from, one value per joint name"))
+    values = []
+    for attr, problem in fields:
+        count = np.array([len(getattr(g, attr)) for g in candidates], np.int64)
+        wrong = np.flatnonzero(count != n_names)
+        if len(wrong):
+            raise InvalidArgumentError.single(f"candidates[{wrong[0]}].{attr}", problem)
+        flat = np.fromiter((v for g in candidates for v in getattr(g, attr)), np.float64,
+                           int(count.sum()))
+        values.append((flat, np.concatenate([[0], np.cumsum(count)[:-1]])))
+    out = [np.zeros((K, n)) for _ in values]
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for k, t in enumerate(names):
+        groups.setdefault(t, []).append(k)
+    for t, ks in groups.items():
+        unknown = [name for name in t if name not in index]
+        if unknown:
+            raise InvalidArgumentError.single(f"candidates[{ks[0]}].joint_names",
+                                              f"'{unknown[0]}' is not a joint of {hand_name}")
+        cols = np.array([index[name] for name in t], np.int64)
+        rows = np.asarray(ks)
+        for (flat, start), q in zip(values, out, strict=True):
+            q[rows[:, None], cols] = flat[start[rows][:, None] + np.arange(len(t))]
+    return out[0], (out[1] if preshape else None)
 
 
 _FLOATS = ("float32", "float64")
@@ -103,34 +146,11 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                                shape=(len(pts), 3))
         else:
             nrm = outward_normals(pts)
-        index = {n: i for i, n in enumerate(hand.joint_names)}
-        K = len(request.candidates)
-        T = np.zeros((K, 4, 4))
-        q = np.zeros((K, len(hand.joint_names)))
         closing = self.model.config.closing
-        q_pre = np.zeros_like(q) if closing else None
-        columns: dict[tuple[str, ...], np.ndarray] = {}  # candidates share a few name lists
-        for k, g in enumerate(request.candidates):
-            T[k] = pose_to_matrix(g.base_pose, f"candidates[{k}].base_pose")
-            if len(g.joint_names) != len(g.joint_positions):
-                raise InvalidArgumentError.single(f"candidates[{k}].joint_positions",
-                                                  "must match joint_names")
-            names = tuple(g.joint_names)
-            if names not in columns:
-                unknown = [n for n in names if n not in index]
-                if unknown:
-                    raise InvalidArgumentError.single(
-                        f"candidates[{k}].joint_names",
-                        f"'{unknown[0]}' is not a joint of {hand.name}")
-                columns[names] = np.array([index[n] for n in names], np.int64)
-            q[k, columns[names]] = g.joint_positions
-            if q_pre is not None:  # this model sees how the fingers close from the preshape
-                if len(g.preshape_joint_positions) != len(names):
-                    raise InvalidArgumentError.single(
-                        f"candidates[{k}].preshape_joint_positions",
-                        f"this scorer model ({self.model_version}) needs the open preshape "
-                        "the hand closes from, one value per joint name")
-                q_pre[k, columns[names]] = g.preshape_joint_positions
+        T = poses_to_matrices([g.base_pose for g in request.candidates],
+                              "candidates[{}].base_pose")
+        q, q_pre = candidate_joints(hand.name, hand.joint_names, request.candidates, closing,
+                                    self.model_version)
         try:
             frames = grasp_frames(hand, [g.grasp_type for g in request.candidates],
                                   np.array([g.width_m for g in request.candidates]))

@@ -156,21 +156,36 @@ def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     return np.where(q[..., 3:4] < 0, -q, q)
 
 
+MAX_POSE_VIOLATIONS = 10  # a request with a thousand bad poses gets the first ten named
+
+
+def poses_to_matrices(poses: Sequence[pb.Pose], field: str = "poses[{}]", *,
+                      tol: float = 1e-3) -> np.ndarray:
+    """``Pose`` x N -> [N, 4, 4] homogeneous matrices, checked as `pose_to_matrix` checks one
+    pose but in one numpy pass over all of them. ``field`` is the path of pose k with ``{}``
+    for k (``"candidates[{}].base_pose"``); the error names every bad pose (up to
+    ``MAX_POSE_VIOLATIONS``)."""
+    vals = np.array([(p.position_m.x, p.position_m.y, p.position_m.z, p.orientation.x,
+                      p.orientation.y, p.orientation.z, p.orientation.w) for p in poses],
+                    dtype=np.float64).reshape(-1, 7)
+    finite = np.isfinite(vals).all(axis=1)
+    norm = np.linalg.norm(vals[:, 3:], axis=1)
+    bad = np.flatnonzero(~finite | (np.abs(norm - 1.0) > tol))
+    if len(bad):
+        raise InvalidArgumentError([
+            FieldViolation(field.format(k), "non-finite position or orientation") if not finite[k]
+            else FieldViolation(f"{field.format(k)}.orientation",
+                                f"quaternion norm {norm[k]:.6f} is not 1 (not a rigid rotation)")
+            for k in bad[:MAX_POSE_VIOLATIONS]])
+    T = np.tile(np.eye(4), (len(vals), 1, 1))
+    T[:, :3, :3] = quat_xyzw_to_matrix(vals[:, 3:] / norm[:, None])
+    T[:, :3, 3] = vals[:, :3]
+    return T
+
+
 def pose_to_matrix(pose: pb.Pose, field: str = "pose", *, tol: float = 1e-3) -> np.ndarray:
     """``Pose`` -> 4x4 homogeneous matrix; rejects a non-unit quaternion or non-finite values."""
-    p, o = pose.position_m, pose.orientation
-    vals = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w], dtype=np.float64)
-    if not np.isfinite(vals).all():
-        raise InvalidArgumentError.single(field, "non-finite position or orientation")
-    q = vals[3:]
-    norm = float(np.linalg.norm(q))
-    if abs(norm - 1.0) > tol:
-        raise InvalidArgumentError.single(
-            f"{field}.orientation", f"quaternion norm {norm:.6f} is not 1 (not a rigid rotation)")
-    T = np.eye(4)
-    T[:3, :3] = quat_xyzw_to_matrix(q / norm)
-    T[:3, 3] = vals[:3]
-    return T
+    return poses_to_matrices([pose], field.replace("{", "{{").replace("}", "}}"), tol=tol)[0]
 
 
 def matrix_to_pose(T: np.ndarray) -> pb.Pose:

@@ -76,3 +76,27 @@ def test_pose_roundtrip_and_rigidity() -> None:
     bad = pb.Pose(orientation=pb.Quaternion(x=0.5, y=0.5, z=0.5, w=0.9))
     with pytest.raises(codecs.InvalidArgumentError, match="not 1"):
         codecs.pose_to_matrix(bad, "views[0].camera_to_world")
+
+
+def test_poses_decode_at_once_as_one_by_one_and_every_bad_pose_is_named() -> None:
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=(30, 4))
+    T = np.tile(np.eye(4), (30, 1, 1))
+    T[:, :3, :3] = codecs.quat_xyzw_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
+    T[:, :3, 3] = rng.normal(size=(30, 3))
+    poses = [codecs.matrix_to_pose(t) for t in T]
+    batch = codecs.poses_to_matrices(poses, "candidates[{}].base_pose")
+    np.testing.assert_allclose(batch, [codecs.pose_to_matrix(p) for p in poses], atol=1e-12)
+    np.testing.assert_allclose(batch, T, atol=1e-9)
+    assert codecs.poses_to_matrices([], "c[{}]").shape == (0, 4, 4)
+    poses[3].position_m.y = float("nan")
+    poses[7].orientation.w += 0.5
+    with pytest.raises(codecs.InvalidArgumentError) as err:
+        codecs.poses_to_matrices(poses, "candidates[{}].base_pose")
+    assert [v.field for v in err.value.violations] == [
+        "candidates[3].base_pose", "candidates[7].base_pose.orientation"]
+    for p in poses:
+        p.orientation.x = 2.0
+    with pytest.raises(codecs.InvalidArgumentError) as err:
+        codecs.poses_to_matrices(poses, "candidates[{}].base_pose")
+    assert len(err.value.violations) == codecs.MAX_POSE_VIOLATIONS

@@ -99,3 +99,31 @@ def test_a_closing_model_needs_and_uses_the_preshape(monkeypatch: pytest.MonkeyP
         betas.append(from_ndarray(servicer._score(req).stability, "stability"))
     assert all(((b >= 0) & (b <= 1)).all() for b in betas)
     assert np.abs(betas[0] - betas[1]).max() > 1e-4
+
+
+def test_candidates_decode_in_any_joint_order_and_a_short_one_is_named() -> None:
+    from services.scorer.server import candidate_joints
+
+    hand = load_hand("allegro")
+    rng = np.random.default_rng(0)
+    q = rng.uniform(0.0, 1.0, (6, len(hand.joint_names)))
+    cands = []
+    for k, qk in enumerate(q):
+        order = rng.permutation(len(qk)) if k % 2 else np.arange(len(qk))
+        cands.append(types_pb2.HandGrasp(
+            joint_names=[hand.joint_names[i] for i in order], joint_positions=qk[order],
+            preshape_joint_positions=qk[order] - 0.1))
+    q_full, q_pre = candidate_joints("allegro", hand.joint_names, cands, preshape=True)
+    np.testing.assert_array_equal(q_full, q)
+    np.testing.assert_allclose(q_pre, q - 0.1)
+    # A candidate naming only some joints: the rest stay 0.
+    cands[2] = types_pb2.HandGrasp(joint_names=hand.joint_names[:3], joint_positions=[1, 2, 3])
+    q_full, q_pre = candidate_joints("allegro", hand.joint_names, cands, preshape=False)
+    assert q_pre is None and q_full[2, :3].tolist() == [1, 2, 3] and not q_full[2, 3:].any()
+    del cands[4].joint_positions[-1]
+    with pytest.raises(InvalidArgumentError) as err:
+        candidate_joints("allegro", hand.joint_names, cands, preshape=False)
+    assert err.value.violations[0].field == "candidates[4].joint_positions"
+    with pytest.raises(InvalidArgumentError) as err:
+        candidate_joints("allegro", hand.joint_names, cands[:3], preshape=True)
+    assert err.value.violations[0].field == "candidates[2].preshape_joint_positions"
