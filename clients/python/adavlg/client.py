@@ -16,7 +16,7 @@ import httpx
 import numpy as np
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 
-from adavlg.codecs import matrix_to_pose, pose_to_matrix, to_ndarray, vec3
+from adavlg.codecs import matrix_to_pose, poses_to_matrices, to_ndarray, vec3
 from adavlg.rich_status import field_violations
 from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, types_pb2
 
@@ -79,9 +79,9 @@ class PlanResult:
         return cls(
             request_id=r.request_id, ranking=_RANKING.get(r.ranking, "unspecified"), hand=hand,
             grasp_types=[g.grasp_type for g in gs],
-            T_world_base=np.array([pose_to_matrix(g.base_pose) for g in gs]).reshape(-1, 4, 4),
-            T_world_pregrasp=np.array(
-                [pose_to_matrix(g.pregrasp_pose) for g in gs]).reshape(-1, 4, 4),
+            T_world_base=poses_to_matrices([g.base_pose for g in gs], "grasps[{}].base_pose"),
+            T_world_pregrasp=poses_to_matrices([g.pregrasp_pose for g in gs],
+                                               "grasps[{}].pregrasp_pose"),
             joint_names=list(gs[0].joint_names) if gs else [],
             joint_positions=np.array([list(g.joint_positions) for g in gs],
                                      dtype=np.float64).reshape(len(gs), n_j),
