@@ -47,13 +47,13 @@ class ModelConfig:
     closing: bool = False
 
 
-def _nearest(d: torch.Tensor, k: int) -> torch.Tensor:
-    """Indices of the k smallest entries along the last axis, in no particular order. On a
-    CPU numpy's introselect is about 3x faster than torch.topk here; ties may pick another
-    (equally near) neighbour."""
+def _kth_smallest(d: torch.Tensor, k: int) -> torch.Tensor:
+    """[..., 1]: the k-th smallest entry along the last axis. On a CPU numpy's introselect on
+    the values is about 4x faster than an index selection (argpartition, topk) followed by a
+    scatter into the mask."""
     if d.device.type == "cpu" and not d.requires_grad:
-        return torch.from_numpy(np.argpartition(d.numpy(), k - 1, axis=-1)[..., :k])
-    return d.topk(k, dim=-1, largest=False, sorted=False).indices
+        return torch.from_numpy(np.partition(d.numpy(), k - 1, axis=-1)[..., k - 1:k])
+    return d.kthvalue(k, dim=-1, keepdim=True).values
 
 
 class LocalAttention(nn.Module):
@@ -79,9 +79,9 @@ class LocalAttention(nn.Module):
         B, M, C = x.shape
         H, k = self.heads, min(self.k, M)
         d = torch.cdist(pos, pos).masked_fill(~mask[:, None, :], float("inf"))
-        idx = _nearest(d, k)  # [B, M, k]
-        allowed = torch.zeros(B, M, M, dtype=torch.bool, device=x.device).scatter_(2, idx, True)
-        allowed &= mask[:, None, :]
+        # The k nearest (contacts tied with the k-th all count: the neighbourhood does not
+        # depend on the order the contacts come in).
+        allowed = (d <= _kth_smallest(d, k)) & mask[:, None, :]
         allowed |= torch.eye(M, dtype=torch.bool, device=x.device)  # padding rows: no NaN
         # The bias b_h . (p_i - p_j): its p_i part is constant along each softmax row and
         # cancels, so only -b_h . p_j remains -- folded into the keys as one extra channel

@@ -39,6 +39,25 @@ def test_padding_does_not_change_the_score() -> None:
     assert torch.isfinite(empty).all()
 
 
+def test_the_score_does_not_depend_on_the_order_of_the_contacts_even_on_a_grid() -> None:
+    """Contacts on a regular grid are equally near many neighbours at once: the neighbourhood
+    takes every contact tied with the k-th, so the order the contacts come in (a depth
+    image's is row by row) cannot change which ones attend to which."""
+    torch.manual_seed(0)
+    model = DecisionModel(ModelConfig(k=4)).eval()
+    gx, gy = np.meshgrid(np.arange(5), np.arange(5))
+    xyz = np.stack([gx.ravel(), gy.ravel(), np.zeros(25)], 1) * 0.004  # 4 mm grid
+    feats = torch.zeros(1, 25, 12)
+    feats[0, :, 0:3] = torch.tensor(xyz, dtype=torch.float32)
+    feats[0, :, 3:12] = torch.randn(25, 9)
+    mask = torch.ones(1, 25, dtype=torch.bool)
+    with torch.no_grad():
+        base = model(feats, mask, UP)
+        for seed in range(5):
+            perm = torch.from_numpy(np.random.default_rng(seed).permutation(25))
+            assert torch.allclose(model(feats[:, perm], mask, UP), base, atol=1e-5)
+
+
 def test_batched_prediction_matches_one_candidate_at_a_time() -> None:
     """predict() groups candidates by contact count and trims padding: same betas."""
     torch.manual_seed(0)
