@@ -57,7 +57,13 @@ def candidate_joints(hand_name: str, joint_names: Sequence[str],
             raise InvalidArgumentError.single(f"candidates[{wrong[0]}].{attr}", problem)
         flat = np.fromiter((v for g in candidates for v in getattr(g, attr)), np.float64,
                            int(count.sum()))
-        values.append((flat, np.concatenate([[0], np.cumsum(count)[:-1]])))
+        start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+        bad = np.flatnonzero(~np.isfinite(flat))
+        if len(bad):  # NaN joints would give NaN hand points: a silent, meaningless beta
+            k = int(np.searchsorted(start, bad[0], side="right") - 1)
+            raise InvalidArgumentError.single(f"candidates[{k}].{attr}",
+                                              "non-finite joint position (rad or m)")
+        values.append((flat, start))
     out = [np.zeros((K, n)) for _ in values]
     groups: dict[tuple[str, ...], list[int]] = {}
     for k, t in enumerate(names):
@@ -67,6 +73,10 @@ def candidate_joints(hand_name: str, joint_names: Sequence[str],
         if unknown:
             raise InvalidArgumentError.single(f"candidates[{ks[0]}].joint_names",
                                               f"'{unknown[0]}' is not a joint of {hand_name}")
+        if len(set(t)) < len(t):
+            twice = next(name for name in t if t.count(name) > 1)
+            raise InvalidArgumentError.single(f"candidates[{ks[0]}].joint_names",
+                                              f"'{twice}' is named more than once")
         cols = np.array([index[name] for name in t], np.int64)
         rows = np.asarray(ks)
         for (flat, start), q in zip(values, out, strict=True):
@@ -151,9 +161,13 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                               "candidates[{}].base_pose")
         q, q_pre = candidate_joints(hand.name, hand.joint_names, request.candidates, closing,
                                     self.model_version)
+        width_m = np.array([g.width_m for g in request.candidates], np.float64)
+        bad = np.flatnonzero(~np.isfinite(width_m) | (width_m < 0))
+        if len(bad):
+            raise InvalidArgumentError.single(f"candidates[{bad[0]}].width_m",
+                                              "must be a finite opening width >= 0 (m)")
         try:
-            frames = grasp_frames(hand, [g.grasp_type for g in request.candidates],
-                                  np.array([g.width_m for g in request.candidates]))
+            frames = grasp_frames(hand, [g.grasp_type for g in request.candidates], width_m)
         except KeyError as exc:
             k = [g.grasp_type for g in request.candidates].index(exc.args[0])
             problem = (f"'{exc.args[0]}' is not a grasp type of {hand.name}" if exc.args[0]

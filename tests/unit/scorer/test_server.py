@@ -56,6 +56,18 @@ def test_scores_candidates_with_the_committed_model(monkeypatch: pytest.MonkeyPa
     bad.candidates[0].joint_names[0] = "elbow"
     with pytest.raises(InvalidArgumentError, match="elbow"):
         servicer._score(bad)
+    # What would make garbage HOI (NaN joints or width, a joint named twice) is refused,
+    # naming the candidate's field, rather than scored or crashing.
+    for field, spoil in (("joint_positions", lambda g: g.joint_positions.__setitem__(0, np.nan)),
+                         ("width_m", lambda g: setattr(g, "width_m", np.inf)),
+                         ("width_m", lambda g: setattr(g, "width_m", -0.01)),
+                         ("joint_names", lambda g: g.joint_names.__setitem__(
+                             1, g.joint_names[0]))):
+        bad = _request()
+        spoil(bad.candidates[1])
+        with pytest.raises(InvalidArgumentError) as err:
+            servicer._score(bad)
+        assert err.value.violations[0].field == f"candidates[1].{field}"
     # The grasp type names the frame the contacts are expressed in: required, and checked.
     for grasp_type, message in (("Tripod", "not a grasp type of parallel"), ("", "required")):
         bad = _request()
