@@ -153,7 +153,15 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                            shape=(None, 3), allow_empty=False)
         if is_set(request.object.normals):
             nrm = from_ndarray(request.object.normals, "object.normals", dtypes=_FLOATS,
-                               shape=(len(pts), 3))
+                               shape=(len(pts), 3)).astype(np.float64)
+            # Only the direction means anything; a zero vector has none.
+            length = np.linalg.norm(nrm, axis=1)
+            flat = np.flatnonzero(length < 1e-6)
+            if len(flat):
+                raise InvalidArgumentError.single(
+                    "object.normals", f"row {flat[0]} has zero length; send unit normals, or "
+                    "none and the scorer estimates them")
+            nrm = nrm / length[:, None]
         else:
             nrm = outward_normals(pts)
         closing = self.model.config.closing

@@ -52,6 +52,17 @@ def test_scores_candidates_with_the_committed_model(monkeypatch: pytest.MonkeyPa
     bare.object.ClearField("normals")
     beta_bare = from_ndarray(servicer._score(bare).stability, "stability")
     assert np.abs(beta_bare - beta).max() < 0.2
+    # Normals of any length mean their direction; a zero one is refused.
+    scaled = _request()
+    n = from_ndarray(scaled.object.normals, "normals") * 3.0
+    scaled.object.normals.CopyFrom(to_ndarray(n))
+    np.testing.assert_allclose(from_ndarray(servicer._score(scaled).stability, "stability"),
+                               beta, atol=1e-5)
+    n[5] = 0.0
+    scaled.object.normals.CopyFrom(to_ndarray(n))
+    with pytest.raises(InvalidArgumentError, match="row 5") as err:
+        servicer._score(scaled)
+    assert err.value.violations[0].field == "object.normals"
     bad = _request()
     bad.candidates[0].joint_names[0] = "elbow"
     with pytest.raises(InvalidArgumentError, match="elbow"):
