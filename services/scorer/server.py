@@ -156,10 +156,10 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                                shape=(len(pts), 3)).astype(np.float64)
             # Only the direction means anything; a zero vector has none.
             length = np.linalg.norm(nrm, axis=1)
-            flat = np.flatnonzero(length < 1e-6)
-            if len(flat):
+            zero = np.flatnonzero(length < 1e-6)
+            if len(zero):
                 raise InvalidArgumentError.single(
-                    "object.normals", f"row {flat[0]} has zero length; send unit normals, or "
+                    "object.normals", f"row {zero[0]} has zero length; send unit normals, or "
                     "none and the scorer estimates them")
             nrm = nrm / length[:, None]
         else:
