@@ -93,10 +93,9 @@ def test_contacts_match_the_brute_force_definition_over_every_hand_object_pair()
         np.testing.assert_allclose(order(got), order(want), atol=1e-5)
 
 
-def test_closing_displacement_points_each_jaw_toward_the_other() -> None:
-    """With a closing target the jaws move along the grasp frame's x (the closing direction)
-    toward the object: contacts on the -x side move +x and the reverse, by the joints'
-    travel, and the plain channels are the same as without it."""
+def _jaws_across_a_box() -> tuple:
+    """The parallel gripper's grasp across a 4 x 6 x 8 cm box (2 mm surface samples): hand,
+    points, normals, the mapped grasp and its grasp frame."""
     hand = load_hand("parallel")
     pts, nrm = box_surface(np.array([0.04, 0.06, 0.08]), spacing_m=0.002)
     cgr = CGRs(np.array([[-0.02, 0.0, 0.06]]), np.array([[0.0, 0.0, -1.0]]),
@@ -104,6 +103,14 @@ def test_closing_displacement_points_each_jaw_toward_the_other() -> None:
     m = map_grasps(cgr, hand, constraints=MapperConstraints(),
                    options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False))
     frames = grasp_frames(hand, [m.grasp_type_names[m.grasp_type_index[0]]], np.array([0.04]))
+    return hand, pts, nrm, m, frames
+
+
+def test_closing_displacement_points_each_jaw_toward_the_other() -> None:
+    """With a closing target the jaws move along the grasp frame's x (the closing direction)
+    toward the object: contacts on the -x side move +x and the reverse, by the joints'
+    travel, and the plain channels are the same as without it."""
+    hand, pts, nrm, m, frames = _jaws_across_a_box()
     q_closing = m.q_full - 0.005  # each jaw 5 mm further in
     plain = extract_hoi(hand, m.T_world_base, m.q_full, frames, pts, nrm)
     hoi = extract_hoi(hand, m.T_world_base, m.q_full, frames, pts, nrm, q_closing=q_closing)
@@ -123,13 +130,7 @@ def test_query_threads_are_set_per_call_and_left_as_they_were() -> None:
 
     from services.scorer import hoi as hoi_module
 
-    hand = load_hand("parallel")
-    pts, nrm = box_surface(np.array([0.04, 0.06, 0.08]), spacing_m=0.002)
-    cgr = CGRs(np.array([[-0.02, 0.0, 0.06]]), np.array([[0.0, 0.0, -1.0]]),
-               np.array([[1.0, 0.0, 0.0]]), np.array([0.04]), np.array([1.0]))
-    m = map_grasps(cgr, hand, constraints=MapperConstraints(),
-                   options=MapperOptions(depths_m=np.array([0.0]), check_collisions=False))
-    frames = grasp_frames(hand, [m.grasp_type_names[m.grasp_type_index[0]]], np.array([0.04]))
+    hand, pts, nrm, m, frames = _jaws_across_a_box()
     controller = hoi_module._openmp()
     before = [lib["num_threads"] for lib in controller.info()]
 
