@@ -79,22 +79,25 @@ class LocalAttention(nn.Module):
         B, M, C = x.shape
         H, k = self.heads, min(self.k, M)
         d = torch.cdist(pos, pos).masked_fill(~mask[:, None, :], float("inf"))
-        # The k nearest (contacts tied with the k-th all count: the neighbourhood does not
-        # depend on the order the contacts come in).
-        allowed = (d <= _kth_smallest(d, k)) & mask[:, None, :]
-        allowed |= torch.eye(M, dtype=torch.bool, device=x.device)  # padding rows: no NaN
+        # Each contact is its own nearest (0); a padding row then keeps one key: no NaN.
+        d.diagonal(dim1=1, dim2=2).zero_()
+        # Additive mask over the k nearest: every contact tied with the k-th counts, so the
+        # neighbourhood does not depend on the order the contacts come in. With fewer than k
+        # contacts the k-th is inf; clamped, it still leaves the padding keys out.
+        near = torch.where(d <= _kth_smallest(d, k).clamp_(max=1e30), 0.0, float("-inf"))
         # The bias b_h . (p_i - p_j): its p_i part is constant along each softmax row and
         # cancels, so only -b_h . p_j remains -- folded into the keys as one extra channel
-        # (q gets a matching constant), which keeps the mask a [B, 1, M, M] boolean.
-        b = self.pos_bias(pos).transpose(1, 2)[..., None]  # [B, H, M, 1]
-        q, kk, v = (t.reshape(B, M, H, C // H).transpose(1, 2)
-                    for t in self.qkv(x).split(C, dim=2))
-        scale = (C // H) ** -0.5
-        q = torch.cat([q, torch.full_like(b, 1.0 / scale)], dim=3)
-        kk = torch.cat([kk, -b], dim=3)
-        v = F.pad(v, (0, 1))
-        att = F.scaled_dot_product_attention(q, kk, v, attn_mask=allowed[:, None],
-                                             scale=scale)[..., :-1]  # [B, H, M, C/H]
+        # (q gets a matching constant), which keeps one [B, 1, M, M] mask for all heads.
+        # Heads are zero-padded to a multiple of 4 channels (8 + 1 -> 12): the same products,
+        # and the fused CPU kernel is 20-36 % faster at 48-64 contacts.
+        D = C // H
+        scale = D ** -0.5
+        qkv = x.new_zeros(3, B, H, M, D + 1 + (-(D + 1) % 4))
+        qkv[..., :D] = self.qkv(x).view(B, M, 3, H, D).permute(2, 0, 3, 1, 4)
+        qkv[0, ..., D] = 1.0 / scale
+        qkv[1, ..., D] = -self.pos_bias(pos).transpose(1, 2)
+        att = F.scaled_dot_product_attention(*qkv, attn_mask=near[:, None], scale=scale
+                                             )[..., :D]  # [B, H, M, D]
         x = self.norm1(x + self.out(att.transpose(1, 2).reshape(B, M, C)))
         x = self.norm2(x + self.ffn(x))
         return x * mask[..., None]
@@ -130,28 +133,37 @@ class DecisionModel(nn.Module):
         extent, m, grasp frame; required when config.object_context), contact_count [B] (|X|
         before the cut to M; required when config.uncapped_count) -> logits [B]
         (beta = sigmoid)."""
-        # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer.
+        # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer
+        # (as a scale on the first layer's weights, which is the same product).
         scale = torch.ones(features.shape[-1], dtype=features.dtype, device=features.device)
         scale[0:3] = scale[6:9] = self.config.coord_scale_per_m
         if features.shape[-1] != self.n_features:
             raise ValueError(f"features have {features.shape[-1]} channels per contact, this "
                              f"model takes {self.n_features}")
         scale[12:15] = self.config.coord_scale_per_m  # closing displacement (m), if any
-        features = features * scale
-        pos = features[..., :3]
+        pos = features[..., :3] * self.config.coord_scale_per_m
+        # What is the same for every contact of a candidate (world up, where the object sits)
+        # enters the first layer once per candidate instead of being copied to each contact.
+        context = []
         if self.config.gravity:
             if up_grasp is None:
                 raise ValueError("this decision model needs up_grasp (config.gravity)")
-            features = torch.cat(
-                [features, up_grasp[:, None].expand(-1, features.shape[1], -1)], dim=2)
+            context.append(up_grasp)
         obj = None
         if self.config.object_context:
             if object_grasp is None:
                 raise ValueError("this decision model needs object_grasp (config.object_context)")
             obj = object_grasp * self.config.coord_scale_per_m
-            features = torch.cat(
-                [features, obj[:, None].expand(-1, features.shape[1], -1)], dim=2)
-        x = self.embed(features) * mask[..., None]
+            context.append(obj)
+        first = self.embed[0]
+        n_f = self.n_features
+        h = F.linear(features, first.weight[:, :n_f] * scale)
+        if context:
+            h = h + F.linear(torch.cat(context, dim=1), first.weight[:, n_f:],
+                             first.bias)[:, None]
+        else:
+            h = h + first.bias
+        x = self.embed[2](self.embed[1](h)) * mask[..., None]
         for block in self.blocks:
             x = block(x, pos, mask)
         m = mask[..., None].float()

@@ -25,11 +25,12 @@ from services.scorer.train import (
 UP = torch.tensor([[0.0, 0.0, 1.0]])
 
 
-def test_padding_does_not_change_the_score() -> None:
+@pytest.mark.parametrize("contacts", [3, 10])  # fewer and more than the k = 8 neighbours
+def test_padding_does_not_change_the_score(contacts: int) -> None:
     torch.manual_seed(0)
     model = DecisionModel().eval()
-    x = torch.randn(1, 10, 12)
-    mask = torch.ones(1, 10, dtype=torch.bool)
+    x = torch.randn(1, contacts, 12)
+    mask = torch.ones(1, contacts, dtype=torch.bool)
     padded = torch.cat([x, torch.randn(1, 6, 12)], dim=1)
     pmask = torch.cat([mask, torch.zeros(1, 6, dtype=torch.bool)], dim=1)
     with torch.no_grad():
