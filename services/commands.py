@@ -294,6 +294,9 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         check_clutter_segment(args.clutter_segment)
     except ValueError as exc:
         raise SystemExit(f"--clutter-segment: {exc}") from exc
+    if not 1 <= args.max_contacts <= 64:
+        raise SystemExit(f"--max-contacts: {args.max_contacts} is outside 1-64 (the HOI "
+                         "datasets keep 64 contacts per trial)")
     try:
         weighted = training_roots(args.data)
     except ValueError as exc:
@@ -322,7 +325,8 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
                              f"(hands there: {', '.join(present)})")
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers,
                          object_context=args.object_context,
-                         uncapped_count=args.uncapped_count, closing=args.closing)
+                         uncapped_count=args.uncapped_count, closing=args.closing,
+                         max_contacts=args.max_contacts)
     for kind, train_hands, path in training_jobs(args.suite or "joint", hands, extra,
                                                  Path(args.out)):
         print(f"training {path} on {','.join(train_hands)}", file=sys.stderr)
@@ -464,6 +468,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--uncapped-count", action="store_true",
                    help="the cardinality MLP sees the contact count before the cut to 64 "
                         "contacts (the contact area), not the kept contacts")
+    t.add_argument("--max-contacts", type=int, default=64,
+                   help="contacts per candidate the model takes (a uniform subset of the "
+                        "HOI's 64; attention costs the square of it)")
     t.add_argument("--closing", action="store_true",
                    help="3 more channels per contact: where its hand point moves as the "
                         "fingers squeeze (cached apart, in hoi_closing.npz)")

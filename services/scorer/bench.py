@@ -105,7 +105,7 @@ def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
     def score(job: tuple) -> np.ndarray:
         hand, T, q, types, width_m, pts, nrm, q_pre = job
         hoi = extract_hoi(hand, T, q, grasp_frames(hand, types, width_m), pts, nrm,
-                          workers=threads,
+                          workers=threads, max_contacts=model.config.max_contacts,
                           q_closing=squeeze_target(q, q_pre) if closing else None)
         return predict(model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
                        hoi.counts)

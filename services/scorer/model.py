@@ -45,6 +45,10 @@ class ModelConfig:
     # go from the grasp to the squeeze target -- whether the finger presses into the surface
     # or slides along it, which contacts alone do not say for multi-joint fingers
     closing: bool = False
+    # The contacts the model takes per candidate, a uniform subset when there are more (the
+    # HOI keeps them in a fixed random order: its first N are the cut to N). Attention costs
+    # |X|^2: 32 contacts make the model about twice as fast as 64.
+    max_contacts: int = 64
 
 
 def _kth_smallest(d: torch.Tensor, k: int) -> torch.Tensor:

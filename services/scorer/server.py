@@ -133,6 +133,7 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                 frames = grasp_frames(hand, hand.grasp_type_names[:1], np.array([0.05]))
                 q = np.zeros((1, len(hand.joint_names)))
                 hoi = extract_hoi(hand, np.eye(4)[None], q, frames, cloud, normals,
+                                  max_contacts=self.model.config.max_contacts,
                                   q_closing=q if self.model.config.closing else None)
                 predict(self.model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
                         hoi.counts)
@@ -184,6 +185,7 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                 f"candidates[{k}].grasp_type",
                 f"{problem}; known: {', '.join(hand.grasp_type_names)}") from exc
         hoi = extract_hoi(hand, T, q, frames, pts, nrm, workers=self.threads,
+                          max_contacts=self.model.config.max_contacts,
                           q_closing=None if q_pre is None else squeeze_target(q, q_pre))
         beta = predict(self.model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
                        hoi.counts)

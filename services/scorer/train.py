@@ -354,8 +354,9 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
     steps = epochs * max(1, -(-len(ds) // batch))
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
-    X = torch.from_numpy(ds.features)
-    Mk = torch.from_numpy(ds.mask)
+    M = model.config.max_contacts  # the dataset's first M contacts: the model's cut
+    X = torch.from_numpy(np.ascontiguousarray(ds.features[:, :M]))
+    Mk = torch.from_numpy(np.ascontiguousarray(ds.mask[:, :M]))
     U = torch.from_numpy(ds.up_grasp)
     OBJ = torch.from_numpy(ds.object_grasp)
     Y = torch.from_numpy(ds.labels)
@@ -415,6 +416,9 @@ def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
     if features.shape[-1] > model.n_features:
         # a dataset built with the closing channels scores plain models too: they are last
         features = features[..., :model.n_features]
+    # HOI kept to more contacts than the model takes: its first ones are the model's cut
+    cut = model.config.max_contacts
+    features, mask = features[:, :cut], mask[:, :cut]
     counts = mask.sum(axis=1)
     order = np.argsort(counts, kind="stable")
     for s in range(0, n, batch):

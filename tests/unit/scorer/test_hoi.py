@@ -123,6 +123,18 @@ def test_closing_displacement_points_each_jaw_toward_the_other() -> None:
     assert not hoi.closing[0][~hoi.mask[0]].any()
 
 
+def test_a_cut_to_fewer_contacts_is_the_first_of_the_full_set() -> None:
+    """The HOI keeps contacts in a fixed random order of the object points, so extracting N
+    contacts gives the first N of a larger extraction (what a model taking N is trained on)
+    and the uncut count."""
+    hand, pts, nrm, m, frames = _jaws_across_a_box()
+    full = extract_hoi(hand, m.T_world_base, m.q_full, frames, pts, nrm, max_contacts=4096)
+    cut = extract_hoi(hand, m.T_world_base, m.q_full, frames, pts, nrm, max_contacts=16)
+    assert full.counts[0] > 32 and np.array_equal(cut.counts, full.counts)
+    assert np.array_equal(cut.features, full.features[:, :16])
+    assert cut.mask.all() and np.array_equal(cut.mask, full.mask[:, :16])
+
+
 def test_query_threads_are_set_per_call_and_left_as_they_were() -> None:
     """``workers`` sets the nearest-neighbour threads of that call only: a request in another
     thread asking for one thread neither changes this thread's count nor the contacts."""

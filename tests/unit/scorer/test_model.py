@@ -76,6 +76,25 @@ def test_batched_prediction_matches_one_candidate_at_a_time() -> None:
     assert np.allclose(beta, one, atol=1e-5)
 
 
+def test_a_model_scores_only_the_contacts_it_takes() -> None:
+    """A model with max_contacts = 8 given 20 contacts scores the first 8, whatever the rest
+    hold; the same weights taking 64 see them all."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(2)
+    few = DecisionModel(ModelConfig(max_contacts=8)).eval()
+    many = DecisionModel(ModelConfig()).eval()
+    many.load_state_dict(few.state_dict())
+    feats = rng.normal(0, 0.02, (5, 20, 12)).astype(np.float32)
+    other = feats.copy()
+    other[:, 8:] = rng.normal(0, 0.02, (5, 12, 12))
+    mask = np.ones((5, 20), bool)
+    up = rng.normal(size=(5, 3)).astype(np.float32)
+    first = predict(few, feats[:, :8], mask[:, :8], up)
+    assert np.allclose(predict(few, feats, mask, up), first, atol=1e-6)
+    assert np.allclose(predict(few, other, mask, up), first, atol=1e-6)
+    assert not np.allclose(predict(many, feats, mask, up), first, atol=1e-4)
+
+
 def test_weights_round_trip_with_weights_only_and_a_mismatch_is_refused(tmp_path) -> None:
     model = DecisionModel(ModelConfig(dim=16, k=8, layers=1))
     save_model(model, tmp_path / "m.pt")
