@@ -50,6 +50,10 @@ class ModelConfig:
     # |X|^2: 32 contacts make the model about twice as fast as 64.
     max_contacts: int = 64
 
+    def __post_init__(self) -> None:
+        if self.max_contacts < 1:
+            raise ValueError(f"max_contacts must be at least 1, not {self.max_contacts}")
+
 
 def _kth_smallest(d: torch.Tensor, k: int) -> torch.Tensor:
     """[..., 1]: the k-th smallest entry along the last axis. On a CPU numpy's introselect on
@@ -221,7 +225,7 @@ def load_model(path: Path) -> DecisionModel:
     try:
         model = DecisionModel(ModelConfig(**blob["config"]))
         model.load_state_dict(blob["state_dict"], strict=True)
-    except (TypeError, KeyError, RuntimeError) as exc:
+    except (TypeError, KeyError, RuntimeError, ValueError) as exc:
         raise WeightsError(f"{path}: tensors do not match the decision-model architecture "
                            f"{blob.get('config')}: {str(exc).splitlines()[0]}") from exc
     return model.eval()

@@ -111,6 +111,12 @@ def test_weights_round_trip_with_weights_only_and_a_mismatch_is_refused(tmp_path
     torch.save(blob, tmp_path / "wrong.pt")
     with pytest.raises(WeightsError, match="do not match"):
         load_model(tmp_path / "wrong.pt")
+    # A config no model can take (no contacts at all) is refused too.
+    blob["state_dict"] = model.state_dict()
+    blob["config"] = {**blob["config"], "max_contacts": 0}
+    torch.save(blob, tmp_path / "none.pt")
+    with pytest.raises(WeightsError, match="max_contacts"):
+        load_model(tmp_path / "none.pt")
     # A bare state dict (the pre-format files) is refused, not half-loaded.
     torch.save(model.state_dict(), tmp_path / "bare.pt")
     with pytest.raises(WeightsError, match="not a"):
