@@ -275,6 +275,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
     joint, single-hand and leave-one-hand-out models, for `bench scorer`)."""
     import torch
 
+    from services.scorer.hoi import MAX_CONTACTS
     from services.scorer.model import ModelConfig
     from services.scorer.train import (
         cached_dataset,
@@ -294,9 +295,9 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         check_clutter_segment(args.clutter_segment)
     except ValueError as exc:
         raise SystemExit(f"--clutter-segment: {exc}") from exc
-    if not 1 <= args.max_contacts <= 64:
-        raise SystemExit(f"--max-contacts: {args.max_contacts} is outside 1-64 (the HOI "
-                         "datasets keep 64 contacts per trial)")
+    if not 1 <= args.max_contacts <= MAX_CONTACTS:
+        raise SystemExit(f"--max-contacts: {args.max_contacts} is outside 1-{MAX_CONTACTS} "
+                         f"(the HOI datasets keep {MAX_CONTACTS} contacts per trial)")
     try:
         weighted = training_roots(args.data)
     except ValueError as exc:

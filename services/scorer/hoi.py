@@ -30,6 +30,9 @@ from threadpoolctl import ThreadpoolController
 from services.hands.model import HandModel
 
 DELTA_D_M = 0.01
+# Contacts kept per candidate unless asked otherwise: the width of the training datasets,
+# and the most a model may take (`ModelConfig.max_contacts`).
+MAX_CONTACTS = 64
 
 
 @dataclass
@@ -138,7 +141,7 @@ def squeeze_target(q_full: np.ndarray, q_preshape: np.ndarray,
 def extract_hoi(hand: HandModel, T_world_base: np.ndarray, q_full: np.ndarray,
                 T_base_grasp: np.ndarray, object_points_m: np.ndarray,
                 object_normals: np.ndarray, delta_d_m: float = DELTA_D_M,
-                max_contacts: int = 64, workers: int = 1,
+                max_contacts: int = MAX_CONTACTS, workers: int = 1,
                 q_closing: np.ndarray | None = None) -> HoiBatch:
     """HOI of K candidates against one object cloud (world frame), in each candidate's grasp
     frame ``T_base_grasp`` (see `grasp_frames`); ``workers`` threads for the

@@ -22,7 +22,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from services.scorer.hoi import DELTA_D_M, extract_hoi, grasp_frames, squeeze_target
+from services.scorer.hoi import (
+    DELTA_D_M,
+    MAX_CONTACTS,
+    extract_hoi,
+    grasp_frames,
+    squeeze_target,
+)
 from services.scorer.model import FORMAT, DecisionModel, ModelConfig
 
 # Object clouds are what perception would deliver of the object (see `object_cloud`), at its
@@ -52,7 +58,7 @@ def check_clutter_segment(segment: str) -> None:
 def hoi_cache_version(clutter_segment: str = CLUTTER_SEGMENT) -> str:
     """What a cached HOI dataset was built with; a cache made otherwise is rebuilt."""
     return (f"hoi/7 uncapped-counts object-context grasp-frame random-subset "
-            f"delta_d={DELTA_D_M} spacing={OBJECT_SPACING_M} max_contacts=64 "
+            f"delta_d={DELTA_D_M} spacing={OBJECT_SPACING_M} max_contacts={MAX_CONTACTS} "
             f"cloud={OBJECT_CLOUD} clutter-segment={clutter_segment}")
 
 
