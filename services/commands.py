@@ -295,6 +295,9 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         check_clutter_segment(args.clutter_segment)
     except ValueError as exc:
         raise SystemExit(f"--clutter-segment: {exc}") from exc
+    if args.attention_keys is not None and not 1 <= args.attention_keys <= args.max_contacts:
+        raise SystemExit(f"--attention-keys: {args.attention_keys} is outside "
+                         f"1-{args.max_contacts} (--max-contacts)")
     if not 1 <= args.max_contacts <= MAX_CONTACTS:
         raise SystemExit(f"--max-contacts: {args.max_contacts} is outside 1-{MAX_CONTACTS} "
                          f"(the HOI datasets keep {MAX_CONTACTS} contacts per trial)")
@@ -327,7 +330,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
     config = ModelConfig(dim=args.dim, k=args.k, layers=args.layers,
                          object_context=args.object_context,
                          uncapped_count=args.uncapped_count, closing=args.closing,
-                         max_contacts=args.max_contacts)
+                         max_contacts=args.max_contacts, attention_keys=args.attention_keys)
     for kind, train_hands, path in training_jobs(args.suite or "joint", hands, extra,
                                                  Path(args.out)):
         print(f"training {path} on {','.join(train_hands)}", file=sys.stderr)
@@ -472,6 +475,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--max-contacts", type=int, default=64,
                    help="contacts per candidate the model takes (a uniform subset of the "
                         "HOI's 64; attention costs the square of it)")
+    t.add_argument("--attention-keys", type=int, default=None,
+                   help="attention keys per candidate: each contact attends to its k nearest "
+                        "among the first N (a uniform subset); all contacts are still "
+                        "embedded and pooled (default: every contact)")
     t.add_argument("--closing", action="store_true",
                    help="3 more channels per contact: where its hand point moves as the "
                         "fingers squeeze (cached apart, in hoi_closing.npz)")

@@ -49,10 +49,17 @@ class ModelConfig:
     # HOI keeps them in a fixed random order: its first N are the cut to N). Attention costs
     # |X|^2: 32 contacts make the model about twice as fast as 64.
     max_contacts: int = 64
+    # Attention keys per candidate: every contact queries its k nearest among the first N
+    # (a uniform subset, like the cut above), while all max_contacts are embedded and
+    # pooled. None = every contact is a key. Halves the attention's |X|^2 at 64 contacts
+    # and 32 keys without thinning what the pooling sees (not in the paper).
+    attention_keys: int | None = None
 
     def __post_init__(self) -> None:
         if self.max_contacts < 1:
             raise ValueError(f"max_contacts must be at least 1, not {self.max_contacts}")
+        if self.attention_keys is not None and self.attention_keys < 1:
+            raise ValueError(f"attention_keys must be at least 1, not {self.attention_keys}")
 
 
 def _kth_smallest(d: torch.Tensor, k: int) -> torch.Tensor:
@@ -74,9 +81,9 @@ class LocalAttention(nn.Module):
     attention kernel) instead of per-neighbour gathers, which is what makes it fast on a CPU.
     """
 
-    def __init__(self, dim: int, k: int, heads: int = 4) -> None:
+    def __init__(self, dim: int, k: int, heads: int = 4, keys: int | None = None) -> None:
         super().__init__()
-        self.k, self.heads = k, heads
+        self.k, self.heads, self.keys = k, heads, keys
         self.qkv = nn.Linear(dim, 3 * dim)
         self.pos_bias = nn.Linear(3, heads, bias=False)
         self.out = nn.Linear(dim, dim)
@@ -85,10 +92,26 @@ class LocalAttention(nn.Module):
 
     def forward(self, x: torch.Tensor, pos: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         B, M, C = x.shape
-        H, k = self.heads, min(self.k, M)
-        d = torch.cdist(pos, pos).masked_fill(~mask[:, None, :], float("inf"))
-        # Each contact is its own nearest (0); a padding row then keeps one key: no NaN.
-        d.diagonal(dim1=1, dim2=2).zero_()
+        N = M if self.keys is None else min(self.keys, M)  # keys per candidate
+        H, k = self.heads, min(self.k, N)
+        key_idx = None
+        if N < M and bool((mask[:, N:].any(dim=1) & ~mask[:, :N].all(dim=1)).any()):
+            # Contacts not packed first (training's dropout): the keys are the first N real
+            # ones, so no real contact is left without a key.
+            key_idx = torch.argsort((~mask).to(torch.int8), dim=1, stable=True)[:, :N]
+        if key_idx is None:
+            pos_key, mask_key = pos[:, :N], mask[:, :N]
+        else:
+            pos_key = pos.gather(1, key_idx[..., None].expand(-1, -1, 3))
+            mask_key = mask.gather(1, key_idx)
+        d = torch.cdist(pos, pos_key).masked_fill(~mask_key[:, None, :], float("inf"))
+        if key_idx is None:
+            # Each contact is its own nearest (0); a padding row then keeps one key: no NaN.
+            d[:, :N].diagonal(dim1=1, dim2=2).zero_()
+        if N < M:
+            # A query that is not a key has no zero of its own; key 0 (real whenever the
+            # candidate has a contact) stays finite for it, so no row is empty.
+            d[..., 0].clamp_(max=1e30)
         # Additive mask over the k nearest: every contact tied with the k-th counts, so the
         # neighbourhood does not depend on the order the contacts come in. With fewer than k
         # contacts the k-th is inf; clamped, it still leaves the padding keys out.
@@ -100,12 +123,24 @@ class LocalAttention(nn.Module):
         # and the fused CPU kernel is 20-36 % faster at 48-64 contacts.
         D = C // H
         scale = D ** -0.5
-        qkv = x.new_zeros(3, B, H, M, D + 1 + (-(D + 1) % 4))
-        qkv[..., :D] = self.qkv(x).view(B, M, 3, H, D).permute(2, 0, 3, 1, 4)
-        qkv[0, ..., D] = 1.0 / scale
-        qkv[1, ..., D] = -self.pos_bias(pos).transpose(1, 2)
-        att = F.scaled_dot_product_attention(*qkv, attn_mask=near[:, None], scale=scale
-                                             )[..., :D]  # [B, H, M, D]
+        width = D + 1 + (-(D + 1) % 4)
+        proj = self.qkv(x).view(B, M, 3, H, D).permute(2, 0, 3, 1, 4)  # [3, B, H, M, D]
+        if N == M:
+            qkv = x.new_zeros(3, B, H, M, width)
+            qkv[..., :D] = proj
+            qkv[0, ..., D] = 1.0 / scale
+            qkv[1, ..., D] = -self.pos_bias(pos_key).transpose(1, 2)
+            q, kv = qkv[0], qkv[1:]
+        else:
+            q = x.new_zeros(B, H, M, width)
+            q[..., :D] = proj[0]
+            q[..., D] = 1.0 / scale
+            kv = x.new_zeros(2, B, H, N, width)
+            kv[..., :D] = proj[1:, :, :, :N] if key_idx is None else proj[1:].gather(
+                3, key_idx[None, :, None, :, None].expand(2, B, H, N, D))
+            kv[0, ..., D] = -self.pos_bias(pos_key).transpose(1, 2)
+        att = F.scaled_dot_product_attention(q, kv[0], kv[1], attn_mask=near[:, None],
+                                             scale=scale)[..., :D]  # [B, H, M, D]
         x = self.norm1(x + self.out(att.transpose(1, 2).reshape(B, M, C)))
         x = self.norm2(x + self.ffn(x))
         return x * mask[..., None]
@@ -119,7 +154,8 @@ class DecisionModel(nn.Module):
         n_in = self.n_features + (3 if self.config.gravity else 0) + (
             6 if self.config.object_context else 0)
         self.embed = nn.Sequential(nn.Linear(n_in, dim), nn.ReLU(), nn.Linear(dim, dim))
-        self.blocks = nn.ModuleList(LocalAttention(dim, self.config.k)
+        self.blocks = nn.ModuleList(LocalAttention(dim, self.config.k,
+                                                   keys=self.config.attention_keys)
                                     for _ in range(self.config.layers))
         self.phi = nn.Sequential(nn.Linear(1, 16), nn.ReLU(), nn.Linear(16, 16))
         self.psi = nn.Sequential(nn.Linear(3 * dim + 16, dim), nn.ReLU(), nn.Linear(dim, 3))
