@@ -95,6 +95,44 @@ def test_a_model_scores_only_the_contacts_it_takes() -> None:
     assert not np.allclose(predict(many, feats, mask, up), first, atol=1e-4)
 
 
+def test_attention_keys_thin_the_keys_but_every_contact_is_still_pooled() -> None:
+    """attention_keys = 8: each of 20 contacts attends among the first 8 real ones. The rest
+    still count (they are embedded and pooled); holes left by dropout pick the same keys as
+    packed contacts; no candidate gets NaN, whatever its mask, with or without gradients."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(3)
+    full = DecisionModel(ModelConfig()).eval()
+    keyed = DecisionModel(ModelConfig(attention_keys=8)).eval()
+    wide = DecisionModel(ModelConfig(attention_keys=20)).eval()
+    keyed.load_state_dict(full.state_dict())
+    wide.load_state_dict(full.state_dict())
+    feats = torch.from_numpy(rng.normal(0, 0.02, (6, 20, 12)).astype(np.float32))
+    mask = torch.ones(6, 20, dtype=torch.bool)
+    up = torch.from_numpy(rng.normal(size=(6, 3)).astype(np.float32))
+    other = feats.clone()
+    other[:, 8:] = torch.from_numpy(rng.normal(0, 0.02, (6, 12, 12)).astype(np.float32))
+    with torch.no_grad():
+        base = keyed(feats, mask, up)
+        assert torch.equal(wide(feats, mask, up), full(feats, mask, up))  # keys >= |X|
+        assert not torch.allclose(base, full(feats, mask, up), atol=1e-4)
+        assert not torch.allclose(keyed(other, mask, up), base, atol=1e-4)
+        # holes: the same real contacts in the same order, padding in between
+        holed = torch.zeros(6, 30, 12)
+        hmask = torch.zeros(6, 30, dtype=torch.bool)
+        slots = torch.from_numpy(np.sort(rng.choice(30, 20, replace=False)))
+        holed[:, slots], hmask[:, slots] = feats, True
+        assert torch.allclose(keyed(holed, hmask, up), base, atol=1e-5)
+        odd = torch.zeros(3, 30, dtype=torch.bool)
+        odd[1, 25] = True  # a lone contact past the first 8 slots
+        odd[2, 9:] = True
+        assert torch.isfinite(keyed(holed[:3], odd, up[:3])).all()
+    keyed.train()
+    keyed(holed[:3], odd, up[:3]).sum().backward()
+    assert all(torch.isfinite(p.grad).all() for p in keyed.parameters() if p.grad is not None)
+    with pytest.raises(ValueError, match="attention_keys"):
+        ModelConfig(attention_keys=0)
+
+
 def test_weights_round_trip_with_weights_only_and_a_mismatch_is_refused(tmp_path) -> None:
     model = DecisionModel(ModelConfig(dim=16, k=8, layers=1))
     save_model(model, tmp_path / "m.pt")
