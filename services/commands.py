@@ -338,7 +338,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
                                {"data": args.data, "command": " ".join(["adavlg", *sys.argv[1:]]),
                                 **run_provenance()}, args.coord_noise_m,
                                args.contact_dropout, args.mirror_loho and kind == "loho",
-                               args.occlusion, args.label_weights)
+                               args.occlusion, args.label_weights, args.seed)
         print(json.dumps({"weights": card["weights"], "hands": train_hands,
                           "eval": card["eval"]}, indent=2))
     return 0
@@ -475,6 +475,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--max-contacts", type=int, default=64,
                    help="contacts per candidate the model takes (a uniform subset of the "
                         "HOI's 64; attention costs the square of it)")
+    t.add_argument("--seed", type=int, default=0,
+                   help="training seed: initial weights, batch order and augmentation draws "
+                        "(every committed model used 0)")
     t.add_argument("--attention-keys", type=int, default=None,
                    help="attention keys per candidate: each contact attends to its k nearest "
                         "among the first N (a uniform subset); all contacts are still "

@@ -509,10 +509,12 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                     epochs: int, lr: float, evals: dict[str, HoiDataset],
                     provenance: dict[str, Any], coord_sigma_m: float = 0.005,
                     contact_dropout: float = 0.0, mirror: bool = False,
-                    occlusion: float = 0.0, label_weights: str = "balanced") -> dict[str, Any]:
+                    occlusion: float = 0.0, label_weights: str = "balanced",
+                    seed: int = 0) -> dict[str, Any]:
     """Train on ``hands`` of ``ds``, save the weights and a model card beside them: data per
     hand, configuration, and accuracy per hand on the training fit and on each evaluation
-    split (reported only: nothing is chosen on them here)."""
+    split (reported only: nothing is chosen on them here). ``seed``: initial weights,
+    batch order and augmentation draws."""
     from dataclasses import asdict
 
     from services.scorer.model import save_model
@@ -521,7 +523,8 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
     t0 = time.monotonic()
     model = train_model(train, epochs=epochs, lr=lr, config=config,
                         coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout,
-                        mirror=mirror, occlusion=occlusion, label_weights=label_weights)
+                        mirror=mirror, occlusion=occlusion, label_weights=label_weights,
+                        seed=seed)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     scored = {"train_fit": train, **evals}
@@ -532,6 +535,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                               "positives": int(train.labels[train.hands == h].sum())}
                           for h in hands},
         "trials": len(train), "config": asdict(config), "epochs": epochs, "lr": lr,
+        "seed": seed,
         "optimizer": "AdamW, weight decay 0.05, cosine schedule, batch 128",
         "loss": "BCE, every hand weighted alike; " + (
             "positives and negatives balanced per hand (beta under a 50 % prior)"

@@ -188,6 +188,20 @@ def test_training_learns_a_contact_rule_and_beats_chance() -> None:
     assert fc.shape == (128,) and np.all(fc <= 1.0)
 
 
+def test_the_training_seed_is_recorded_and_repeats_the_same_weights(tmp_path) -> None:
+    from services.scorer.train import train_with_card
+
+    train = _synthetic(64, np.random.default_rng(4))
+    cards, weights = [], []
+    for name, seed in (("a", 1), ("b", 1), ("c", 2)):
+        cards.append(train_with_card(train, ["toy"], tmp_path / f"{name}.pt", ModelConfig(
+            dim=16), epochs=1, lr=1e-3, evals={}, provenance={}, seed=seed))
+        weights.append(load_model(tmp_path / f"{name}.pt").state_dict())
+    assert [c["seed"] for c in cards] == [1, 1, 2]
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert not all(torch.equal(weights[0][k], weights[2][k]) for k in weights[0])
+
+
 def test_contact_dropout_still_learns_and_leaves_the_training_data_untouched() -> None:
     rng = np.random.default_rng(1)
     train, test = _synthetic(256, rng), _synthetic(128, rng)
