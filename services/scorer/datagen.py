@@ -325,15 +325,18 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
 
 
 def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
-                    jitter_deg: float = 0.0, seed: int = 0) -> list[Any]:
+                    jitter_deg: float = 0.0, seed: int = 0,
+                    options: Any | None = None) -> list[Any]:
     """`replay_object`'s trial outcomes (`sim_harness.trials.TrialOutcome`), the recorded
-    neighbours of a clutter trial standing at their poses."""
+    neighbours of a clutter trial standing at their poses. ``options``: the executor's
+    `sim_harness.execution.ExecutionOptions` (its time step the world's too); None = the
+    protocol's."""
     from scipy.spatial.transform import Rotation
 
     from services.hands.registry import load_hand
     from services.mapper.core import MapperOptions
     from services.scorer.hoi import grasp_frames
-    from sim_harness.execution import GraspCommand, HandAsset
+    from sim_harness.execution import ExecutionOptions, GraspCommand, HandAsset
     from sim_harness.objects import ObjectSpec
     from sim_harness.splits import object_split
     from sim_harness.trials import perturbation_trial
@@ -350,7 +353,8 @@ def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
                               np.array([r["width_m"] for r in records]))
     pregrasp_offset_m = MapperOptions().pregrasp_offset_m
     outcomes = []
-    with World(seed=seed) as world:
+    opts = options or ExecutionOptions()
+    with World(seed=seed, time_step_s=opts.time_step_s) as world:
         body = world.add_object(ObjectSpec(kind, obj_seed, object_split(kind, obj_seed)),
                                 r0["object_position_m"], r0["object_orientation_xyzw"])
         others = add_neighbours(world, r0.get("neighbours", []))
@@ -369,7 +373,8 @@ def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
             command = GraspCommand(r["grasp_type"], hand.joint_names, np.array(r["q_full"]),
                                    np.array(r["q_preshape"]), T_jit, T_pre)
             outcomes.append(perturbation_trial(world.client_id, asset, command, body,
-                                               [world.table_id, world.plane_id, *others]))
+                                               [world.table_id, world.plane_id, *others],
+                                               opts))
     return outcomes
 
 
