@@ -67,6 +67,12 @@ def test_replay_gives_a_label_per_trial_and_a_hand_moved_off_the_object_fails() 
     again = replay_object(recs)
     assert len(again) == len(recs) and set(again) <= {0, 1}
     assert replay_object(recs, jitter_m=0.15) == [0] * len(recs)  # closes on air
+    # The executor's options reach every replayed trial: frictionless fingers drop it.
+    from services.scorer.datagen import replay_outcomes
+    from sim_harness.execution import ExecutionOptions
+
+    slippery = replay_outcomes(recs, options=ExecutionOptions(hand_friction=0.0))
+    assert [o.label for o in slippery] == [0] * len(recs)
 
 
 def test_clutter_trials_record_their_neighbours_and_reproduce() -> None:
