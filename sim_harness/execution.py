@@ -84,6 +84,7 @@ class GraspCommand:
 @dataclass
 class ExecutionOptions:
     time_step_s: float = 1 / 240
+    solver_iterations: int = 50  # PyBullet's default (numSolverIterations)
     approach_s: float = 0.6
     close_s: float = 0.6
     squeeze_s: float = 0.3
@@ -257,6 +258,7 @@ def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body
     """
     opts = options or ExecutionOptions()
     p.setTimeStep(opts.time_step_s, physicsClientId=cid)
+    p.setPhysicsEngineParameter(numSolverIterations=opts.solver_iterations, physicsClientId=cid)
     start_pos, start_orn = (np.array(v) for v in
                             p.getBasePositionAndOrientation(target_body, physicsClientId=cid))
     hand = LoadedHand(cid, asset, command, opts)

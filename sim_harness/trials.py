@@ -57,6 +57,7 @@ def perturbation_trial(cid: int, asset: HandAsset, command: GraspCommand, obj: i
                        push_s: float = 0.25) -> TrialOutcome:
     opts = options or ExecutionOptions()
     p.setTimeStep(opts.time_step_s, physicsClientId=cid)
+    p.setPhysicsEngineParameter(numSolverIterations=opts.solver_iterations, physicsClientId=cid)
     hand = LoadedHand(cid, asset, command, opts)
     try:
         if hand.penetrating([*obstacles, obj], opts.collision_tolerance_m):

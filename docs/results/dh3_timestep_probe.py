@@ -1,11 +1,12 @@
-"""Does dh3's label settle with a finer physics step? (dh3_ceiling.md, section 3.)
+"""Does dh3's label settle with a finer physics step or more solver iterations?
+(dh3_ceiling.md, sections 3 and 4.)
 
 Every dh3 validation trial is run at a time step, once at the recorded pose and once with
 the hand base moved 3 mm and turned 3 degrees in a random direction (the same direction as
 `scorer replay`'s). Reported per step: how often the exact run repeats the recorded label
 (recorded at 1/240 s) and how often the jittered run repeats the exact one. Validation only.
 
-    python docs/results/dh3_timestep_probe.py 960 [480 ...]
+    python docs/results/dh3_timestep_probe.py 960 [240:200 ...]   # steps/s[:iterations]
 """
 
 from __future__ import annotations
@@ -26,31 +27,32 @@ ROOT = Path("data/scorer/v2/validation")
 OUT = Path(__file__).with_suffix(".json")
 
 
-def _labels(job: tuple[list[dict], float, float, float]) -> list[int]:
-    records, jitter_m, jitter_deg, step_s = job
-    return [o.label for o in replay_outcomes(records, jitter_m, jitter_deg,
-                                             options=ExecutionOptions(time_step_s=step_s))]
+def _labels(job: tuple[list[dict], float, float, float, int]) -> list[int]:
+    records, jitter_m, jitter_deg, step_s, iterations = job
+    options = ExecutionOptions(time_step_s=step_s, solver_iterations=iterations)
+    return [o.label for o in replay_outcomes(records, jitter_m, jitter_deg, options=options)]
 
 
-def main(steps_per_s: list[int]) -> None:
+def main(settings: list[tuple[int, int]]) -> None:
     records = [r for r in load_records(ROOT) if r["hand"] == "dh3"]
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
     recorded = np.array([r["label"] for g in groups for r in g])
     rows = json.loads(OUT.read_text()) if OUT.exists() else []
     with ProcessPoolExecutor(2) as pool:
-        for hz in steps_per_s:
+        for hz, iterations in settings:
             runs = {}
             for name, jitter_m, jitter_deg in (("exact", 0.0, 0.0), ("jitter", 0.003, 3.0)):
                 t0, labels = time.monotonic(), []
-                jobs = [(g, jitter_m, jitter_deg, 1.0 / hz) for g in groups]
+                jobs = [(g, jitter_m, jitter_deg, 1.0 / hz, iterations) for g in groups]
                 for n, out in enumerate(pool.map(_labels, jobs)):
                     labels += out
-                    print(f"\r  1/{hz} s {name}: objects {n + 1}/{len(groups)} "
+                    print(f"\r  1/{hz} s x {iterations} {name}: objects {n + 1}/{len(groups)} "
                           f"{time.monotonic() - t0:5.0f} s", end="", file=sys.stderr,
                           flush=True)
                 print(file=sys.stderr)
                 runs[name] = np.array(labels)
-            rows.append({"time_step_s": 1.0 / hz, "trials": len(recorded),
+            rows.append({"time_step_s": 1.0 / hz, "solver_iterations": iterations,
+                         "trials": len(recorded),
                          "exact_repeats_recorded": float(np.mean(runs["exact"] == recorded)),
                          "jitter_3mm_3deg_repeats_exact":
                              float(np.mean(runs["jitter"] == runs["exact"])),
@@ -60,4 +62,5 @@ def main(steps_per_s: list[int]) -> None:
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [960])
+    main([(int(a.split(":")[0]), int(a.split(":")[1]) if ":" in a else 50)
+          for a in sys.argv[1:]] or [(960, 50)])
