@@ -295,12 +295,12 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         check_clutter_segment(args.clutter_segment)
     except ValueError as exc:
         raise SystemExit(f"--clutter-segment: {exc}") from exc
-    if args.attention_keys is not None and not 1 <= args.attention_keys <= args.max_contacts:
-        raise SystemExit(f"--attention-keys: {args.attention_keys} is outside "
-                         f"1-{args.max_contacts} (--max-contacts)")
     if not 1 <= args.max_contacts <= MAX_CONTACTS:
         raise SystemExit(f"--max-contacts: {args.max_contacts} is outside 1-{MAX_CONTACTS} "
                          f"(the HOI datasets keep {MAX_CONTACTS} contacts per trial)")
+    if args.attention_keys is not None and not 1 <= args.attention_keys <= args.max_contacts:
+        raise SystemExit(f"--attention-keys: {args.attention_keys} is outside "
+                         f"1-{args.max_contacts} (--max-contacts)")
     try:
         weighted = training_roots(args.data)
     except ValueError as exc:

@@ -103,6 +103,12 @@ class ExecutionOptions:
     collision_tolerance_m: float = 0.002
 
 
+def apply_physics(cid: int, opts: ExecutionOptions) -> None:
+    """The executor's time step and solver iterations in world ``cid``."""
+    p.setTimeStep(opts.time_step_s, physicsClientId=cid)
+    p.setPhysicsEngineParameter(numSolverIterations=opts.solver_iterations, physicsClientId=cid)
+
+
 @dataclass
 class ExecutionResult:
     outcome: Outcome
@@ -257,8 +263,7 @@ def execute_grasp(cid: int, asset: HandAsset, command: GraspCommand, target_body
     not penetrate them at the pre-grasp or the grasp pose.
     """
     opts = options or ExecutionOptions()
-    p.setTimeStep(opts.time_step_s, physicsClientId=cid)
-    p.setPhysicsEngineParameter(numSolverIterations=opts.solver_iterations, physicsClientId=cid)
+    apply_physics(cid, opts)
     start_pos, start_orn = (np.array(v) for v in
                             p.getBasePositionAndOrientation(target_body, physicsClientId=cid))
     hand = LoadedHand(cid, asset, command, opts)

@@ -22,6 +22,7 @@ from sim_harness.execution import (
     GraspCommand,
     HandAsset,
     LoadedHand,
+    apply_physics,
     approach_and_close,
     interpolate_poses,
 )
@@ -56,8 +57,7 @@ def perturbation_trial(cid: int, asset: HandAsset, command: GraspCommand, obj: i
                        obstacles: list[int], options: ExecutionOptions | None = None,
                        push_s: float = 0.25) -> TrialOutcome:
     opts = options or ExecutionOptions()
-    p.setTimeStep(opts.time_step_s, physicsClientId=cid)
-    p.setPhysicsEngineParameter(numSolverIterations=opts.solver_iterations, physicsClientId=cid)
+    apply_physics(cid, opts)
     hand = LoadedHand(cid, asset, command, opts)
     try:
         if hand.penetrating([*obstacles, obj], opts.collision_tolerance_m):

@@ -17,9 +17,12 @@ import time
 import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from sim_harness.execution import ExecutionOptions
 
 
 @dataclass
@@ -326,11 +329,10 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
 
 def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
                     jitter_deg: float = 0.0, seed: int = 0,
-                    options: Any | None = None) -> list[Any]:
+                    options: ExecutionOptions | None = None) -> list[Any]:
     """`replay_object`'s trial outcomes (`sim_harness.trials.TrialOutcome`), the recorded
     neighbours of a clutter trial standing at their poses. ``options``: the executor's
-    `sim_harness.execution.ExecutionOptions` (its time step the world's too); None = the
-    protocol's."""
+    (its time step the world's too); None = the protocol's."""
     from scipy.spatial.transform import Rotation
 
     from services.hands.registry import load_hand

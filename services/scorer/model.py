@@ -125,20 +125,13 @@ class LocalAttention(nn.Module):
         scale = D ** -0.5
         width = D + 1 + (-(D + 1) % 4)
         proj = self.qkv(x).view(B, M, 3, H, D).permute(2, 0, 3, 1, 4)  # [3, B, H, M, D]
-        if N == M:
-            qkv = x.new_zeros(3, B, H, M, width)
-            qkv[..., :D] = proj
-            qkv[0, ..., D] = 1.0 / scale
-            qkv[1, ..., D] = -self.pos_bias(pos_key).transpose(1, 2)
-            q, kv = qkv[0], qkv[1:]
-        else:
-            q = x.new_zeros(B, H, M, width)
-            q[..., :D] = proj[0]
-            q[..., D] = 1.0 / scale
-            kv = x.new_zeros(2, B, H, N, width)
-            kv[..., :D] = proj[1:, :, :, :N] if key_idx is None else proj[1:].gather(
-                3, key_idx[None, :, None, :, None].expand(2, B, H, N, D))
-            kv[0, ..., D] = -self.pos_bias(pos_key).transpose(1, 2)
+        q = x.new_zeros(B, H, M, width)
+        q[..., :D] = proj[0]
+        q[..., D] = 1.0 / scale
+        kv = x.new_zeros(2, B, H, N, width)
+        kv[..., :D] = proj[1:, :, :, :N] if key_idx is None else proj[1:].gather(
+            3, key_idx[None, :, None, :, None].expand(2, B, H, N, D))
+        kv[0, ..., D] = -self.pos_bias(pos_key).transpose(1, 2)
         att = F.scaled_dot_product_attention(q, kv[0], kv[1], attn_mask=near[:, None],
                                              scale=scale)[..., :D]  # [B, H, M, D]
         x = self.norm1(x + self.out(att.transpose(1, 2).reshape(B, M, C)))
