@@ -98,6 +98,11 @@ class ExecutionOptions:
     # model); PyBullet's point contacts need it as spinning friction or every off-centre pinch
     # spins the object about the finger axis.
     hand_spinning_friction: float = 0.05
+    # Soft hand contacts (PyBullet's contactStiffness / contactDamping on every hand link);
+    # None = PyBullet's rigid contacts, the protocol's. A probe knob (dh3_ceiling.md).
+    hand_contact_stiffness_n_per_m: float | None = None
+    hand_contact_damping_n_s_per_m: float | None = None
+    hand_friction_anchor: bool = False  # PyBullet's frictionAnchor on every hand link
     joint_force_nm: float = 5.0  # used where the URDF gives no effort limit
     base_force_n: float = 300.0
     collision_tolerance_m: float = 0.002
@@ -162,9 +167,16 @@ class LoadedHand:
         self.leader_cols = [i for i, n in enumerate(command.joint_names) if n not in followers]
         self.couplings = [(index[c.follower], index[c.leader], c.ratio, c.offset)
                           for c in asset.couplings if c.follower in index and c.leader in index]
+        contact: dict[str, float] = {}
+        if opts.hand_contact_stiffness_n_per_m is not None:
+            contact = {"contactStiffness": opts.hand_contact_stiffness_n_per_m,
+                       "contactDamping": opts.hand_contact_damping_n_s_per_m or 0.0}
+        if opts.hand_friction_anchor:
+            contact["frictionAnchor"] = 1
         for link in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
             p.changeDynamics(self.body, link, lateralFriction=opts.hand_friction,
-                             spinningFriction=opts.hand_spinning_friction, physicsClientId=cid)
+                             spinningFriction=opts.hand_spinning_friction, physicsClientId=cid,
+                             **contact)
         self.set_joints(command.q_preshape)
         self.teleport(command.T_world_pregrasp)
         T_com_link = np.linalg.inv(self.T_link_com)

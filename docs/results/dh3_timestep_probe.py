@@ -1,5 +1,5 @@
-"""Does dh3's label settle with a finer physics step or more solver iterations?
-(dh3_ceiling.md, sections 3 and 4.)
+"""Does dh3's label settle with a finer physics step, more solver iterations, or softer or
+anchored hand contacts? (dh3_ceiling.md, sections 3 to 5.)
 
 Every dh3 validation trial is run at a time step, once at the recorded pose and once with
 the hand base moved 3 mm and turned 3 degrees in a random direction (the same direction as
@@ -7,6 +7,7 @@ the hand base moved 3 mm and turned 3 degrees in a random direction (the same di
 (recorded at 1/240 s) and how often the jittered run repeats the exact one. Validation only.
 
     python docs/results/dh3_timestep_probe.py 960 [240:200 ...]   # steps/s[:iterations]
+    python docs/results/dh3_timestep_probe.py 240:50:stiffness=3e4:damping=100 240:50:anchor=1
 """
 
 from __future__ import annotations
@@ -27,23 +28,29 @@ ROOT = Path("data/scorer/v2/validation")
 OUT = Path(__file__).with_suffix(".json")
 
 
-def _labels(job: tuple[list[dict], float, float, float, int]) -> list[int]:
-    records, jitter_m, jitter_deg, step_s, iterations = job
-    options = ExecutionOptions(time_step_s=step_s, solver_iterations=iterations)
+# probe argument -> ExecutionOptions field, for the hand's contact model (section 5)
+CONTACT = {"stiffness": "hand_contact_stiffness_n_per_m",
+           "damping": "hand_contact_damping_n_s_per_m", "anchor": "hand_friction_anchor"}
+
+
+def _labels(job: tuple[list[dict], float, float, ExecutionOptions]) -> list[int]:
+    records, jitter_m, jitter_deg, options = job
     return [o.label for o in replay_outcomes(records, jitter_m, jitter_deg, options=options)]
 
 
-def main(settings: list[tuple[int, int]]) -> None:
+def main(settings: list[tuple[int, int, dict[str, float]]]) -> None:
     records = [r for r in load_records(ROOT) if r["hand"] == "dh3"]
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
     recorded = np.array([r["label"] for g in groups for r in g])
     rows = json.loads(OUT.read_text()) if OUT.exists() else []
     with ProcessPoolExecutor(2) as pool:
-        for hz, iterations in settings:
+        for hz, iterations, contact in settings:
+            options = ExecutionOptions(time_step_s=1.0 / hz, solver_iterations=iterations,
+                                       **{CONTACT[k]: v for k, v in contact.items()})
             runs = {}
             for name, jitter_m, jitter_deg in (("exact", 0.0, 0.0), ("jitter", 0.003, 3.0)):
                 t0, labels = time.monotonic(), []
-                jobs = [(g, jitter_m, jitter_deg, 1.0 / hz, iterations) for g in groups]
+                jobs = [(g, jitter_m, jitter_deg, options) for g in groups]
                 for n, out in enumerate(pool.map(_labels, jobs)):
                     labels += out
                     print(f"\r  1/{hz} s x {iterations} {name}: objects {n + 1}/{len(groups)} "
@@ -52,6 +59,7 @@ def main(settings: list[tuple[int, int]]) -> None:
                 print(file=sys.stderr)
                 runs[name] = np.array(labels)
             rows.append({"time_step_s": 1.0 / hz, "solver_iterations": iterations,
+                         **{CONTACT[k]: v for k, v in contact.items()},
                          "trials": len(recorded),
                          "exact_repeats_recorded": float(np.mean(runs["exact"] == recorded)),
                          "jitter_3mm_3deg_repeats_exact":
@@ -61,6 +69,18 @@ def main(settings: list[tuple[int, int]]) -> None:
             OUT.write_text(json.dumps(rows, indent=2) + "\n")
 
 
+def _setting(arg: str) -> tuple[int, int, dict[str, float]]:
+    """'hz[:iterations][:key=value ...]', e.g. '240:50:stiffness=3e4:damping=100'."""
+    hz, *rest = arg.split(":")
+    iterations = int(rest.pop(0)) if rest and "=" not in rest[0] else 50
+    contact = {k: float(v) for k, v in (kv.split("=") for kv in rest)}
+    unknown = set(contact) - set(CONTACT)
+    if unknown:
+        raise SystemExit(f"unknown contact setting {sorted(unknown)}; known: {sorted(CONTACT)}")
+    if "anchor" in contact:
+        contact["anchor"] = bool(contact["anchor"])
+    return int(hz), iterations, contact
+
+
 if __name__ == "__main__":
-    main([(int(a.split(":")[0]), int(a.split(":")[1]) if ":" in a else 50)
-          for a in sys.argv[1:]] or [(960, 50)])
+    main([_setting(a) for a in sys.argv[1:]] or [(960, 50, {})])

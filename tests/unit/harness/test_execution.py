@@ -78,3 +78,23 @@ def test_top_down_box_grasp(world: tuple[int, int, int], hand_name: str) -> None
     through_table = execute_grasp(cid, asset, shifted(command, -0.12), box, [plane])
     assert through_table.outcome == "initial_collision", through_table
     assert plane in through_table.collision_with
+
+
+def test_soft_hand_contacts_reach_every_link_and_default_to_rigid(
+        world: tuple[int, int, int]) -> None:
+    from sim_harness.execution import ExecutionOptions, LoadedHand
+
+    cid, _, _ = world
+    asset, command = top_down_command("dh3")
+
+    def contact_dynamics(opts: ExecutionOptions) -> set[tuple[float, float]]:
+        hand = LoadedHand(cid, asset, command, opts)
+        links = range(-1, p.getNumJoints(hand.body, physicsClientId=cid))
+        out = {p.getDynamicsInfo(hand.body, link, physicsClientId=cid)[8:10] for link in links}
+        p.removeBody(hand.body, physicsClientId=cid)
+        return out
+
+    assert contact_dynamics(ExecutionOptions()) == {(-1.0, -1.0)}  # rigid, PyBullet's own
+    soft = ExecutionOptions(hand_contact_stiffness_n_per_m=3e4,
+                            hand_contact_damping_n_s_per_m=100.0)
+    assert contact_dynamics(soft) == {(100.0, 3e4)}  # (damping, stiffness) on every link
