@@ -107,6 +107,15 @@ class ExecutionOptions:
     base_force_n: float = 300.0
     collision_tolerance_m: float = 0.002
 
+    def __post_init__(self) -> None:
+        stiffness = self.hand_contact_stiffness_n_per_m
+        if stiffness is not None and stiffness <= 0:
+            raise ValueError("hand_contact_stiffness_n_per_m must be > 0 (None: rigid)")
+        if self.hand_contact_damping_n_s_per_m is not None and (
+                stiffness is None or self.hand_contact_damping_n_s_per_m < 0):
+            raise ValueError("hand_contact_damping_n_s_per_m needs "
+                             "hand_contact_stiffness_n_per_m and must be >= 0")
+
 
 def apply_physics(cid: int, opts: ExecutionOptions) -> None:
     """The executor's time step and solver iterations in world ``cid``."""
@@ -167,7 +176,7 @@ class LoadedHand:
         self.leader_cols = [i for i, n in enumerate(command.joint_names) if n not in followers]
         self.couplings = [(index[c.follower], index[c.leader], c.ratio, c.offset)
                           for c in asset.couplings if c.follower in index and c.leader in index]
-        contact: dict[str, float] = {}
+        contact: dict[str, float] = {}  # nothing new for PyBullet by default: the protocol
         if opts.hand_contact_stiffness_n_per_m is not None:
             contact = {"contactStiffness": opts.hand_contact_stiffness_n_per_m,
                        "contactDamping": opts.hand_contact_damping_n_s_per_m or 0.0}

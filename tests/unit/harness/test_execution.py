@@ -12,7 +12,13 @@ import pytest
 
 from services.hands.registry import load_hand
 from services.mapper.core import CGRs, MapperConstraints, map_grasps
-from sim_harness.execution import GraspCommand, HandAsset, execute_grasp
+from sim_harness.execution import (
+    ExecutionOptions,
+    GraspCommand,
+    HandAsset,
+    LoadedHand,
+    execute_grasp,
+)
 
 # A pad-opposition type per hand that suits a top-down grasp of a 5 cm box.
 TOP_DOWN_TYPE = {"parallel": "Prismatic_2_Finger", "dh3": "pose3",
@@ -82,8 +88,6 @@ def test_top_down_box_grasp(world: tuple[int, int, int], hand_name: str) -> None
 
 def test_soft_hand_contacts_reach_every_link_and_default_to_rigid(
         world: tuple[int, int, int]) -> None:
-    from sim_harness.execution import ExecutionOptions, LoadedHand
-
     cid, _, _ = world
     asset, command = top_down_command("dh3")
 
@@ -98,3 +102,10 @@ def test_soft_hand_contacts_reach_every_link_and_default_to_rigid(
     soft = ExecutionOptions(hand_contact_stiffness_n_per_m=3e4,
                             hand_contact_damping_n_s_per_m=100.0)
     assert contact_dynamics(soft) == {(100.0, 3e4)}  # (damping, stiffness) on every link
+
+
+def test_contact_options_refuse_what_pybullet_would_misread() -> None:
+    with pytest.raises(ValueError, match="hand_contact_stiffness_n_per_m"):
+        ExecutionOptions(hand_contact_stiffness_n_per_m=0.0)
+    with pytest.raises(ValueError, match="hand_contact_damping_n_s_per_m"):
+        ExecutionOptions(hand_contact_damping_n_s_per_m=100.0)  # damping of a rigid contact
