@@ -1,6 +1,7 @@
 """Paired comparison of decision models on the same validation trials (contacts_32.md,
 "Paired comparison"): per hand, the trials only one of two models gets right, and the exact
-two-sided McNemar p-value on them. Validation only.
+two-sided McNemar p-value on them. Then the same for the validation clutter runs, which share
+their scenes and seeds trial by trial. Validation only.
 
     python docs/results/seed_pairs.py
 """
@@ -18,12 +19,18 @@ from services.scorer.model import load_model
 from services.scorer.train import cached_dataset, predict
 
 MODELS = Path("data/scorer/models")
+RESULTS = Path(__file__).parent
 REFERENCE = MODELS / "decision_model.pt"  # H, seed 0
 OTHERS = {"H-seed1": MODELS / "experiments/contacts/H_seed1.pt",
           "K32": MODELS / "experiments/contacts/K32.pt",
           "H40": MODELS / "experiments/contacts/H40.pt",
           "H36": MODELS / "experiments/contacts/H36.pt",
           "H32": MODELS / "experiments/contacts/H32.pt"}
+# validation clutter runs (seed 20000, 20 scenes, scorer_type_prior), compared in pairs
+CLUTTER_RUNS = {"H": "clutter_validation_crease_H", "H-seed1": "clutter_validation_H_seed1",
+                "H@48": "clutter_validation_H_at_48", "K32": "clutter_validation_K32"}
+CLUTTER_PAIRS = (("H", "H-seed1"), ("H", "H@48"), ("H", "K32"), ("H-seed1", "K32"))
+HANDS = ("allegro", "dh3", "inspire", "parallel")
 
 
 def mcnemar_p(only_a: int, only_b: int) -> float:
@@ -39,6 +46,34 @@ def correct(path: Path, ds) -> np.ndarray:
     model = load_model(path)
     beta = predict(model, ds.features, ds.mask, ds.up_grasp, ds.object_grasp, ds.counts)
     return (beta > 0.5) == (ds.labels > 0.5)
+
+
+def clutter_success(name: str) -> dict[tuple[str, str, int], bool]:
+    """(hand, level, scene seed) -> top-1 success, from a clutter run's trial records."""
+    rows = map(json.loads, (RESULTS / f"{name}.trials.jsonl").read_text().splitlines())
+    return {(r["hand"], r["level"], r["scene_seed"]): r["outcome"] == "success" for r in rows}
+
+
+def clutter_pairs() -> list[dict]:
+    runs = {name: clutter_success(run) for name, run in CLUTTER_RUNS.items()}
+    rows = []
+    for a, b in CLUTTER_PAIRS:
+        if runs[a].keys() != runs[b].keys():
+            raise SystemExit(f"{CLUTTER_RUNS[b]}: not the scenes of {CLUTTER_RUNS[a]}")
+        for hand in (*HANDS, "all"):
+            keys = [k for k in runs[a] if hand in ("all", k[0])]
+            only_a = sum(runs[a][k] and not runs[b][k] for k in keys)
+            only_b = sum(runs[b][k] and not runs[a][k] for k in keys)
+            rows.append({"a": a, "b": b, "hand": hand, "trials": len(keys),
+                         "a_successes": sum(runs[a][k] for k in keys),
+                         "b_successes": sum(runs[b][k] for k in keys),
+                         "only_a_succeeds": only_a, "only_b_succeeds": only_b,
+                         "mcnemar_p": mcnemar_p(only_a, only_b)})
+            r = rows[-1]
+            print(f"clutter {a:8s} vs {b:8s} {hand:9s} {r['a_successes']} vs "
+                  f"{r['b_successes']} of {len(keys)}  only {a} {only_a}  only {b} {only_b}  "
+                  f"p {r['mcnemar_p']:.2f}")
+    return rows
 
 
 def main() -> None:
@@ -60,7 +95,8 @@ def main() -> None:
             print(f"{name:8s} {hand:9s} H {r['H_correct']}/{r['trials']}  {name} "
                   f"{r['model_correct']}  only H {only_h}  only {name} {only_o}  "
                   f"p {r['mcnemar_p']:.2f}")
-    Path(__file__).with_suffix(".json").write_text(json.dumps(rows, indent=2) + "\n")
+    out = {"trials": rows, "clutter": clutter_pairs()}
+    Path(__file__).with_suffix(".json").write_text(json.dumps(out, indent=2) + "\n")
 
 
 if __name__ == "__main__":
