@@ -20,16 +20,19 @@ from services.scorer.train import cached_dataset, predict
 
 MODELS = Path("data/scorer/models")
 RESULTS = Path(__file__).parent
-REFERENCE = MODELS / "decision_model.pt"  # H, seed 0
+REFERENCE = MODELS / "experiments/crease/H.pt"  # H, seed 0 (served until a rule replaces it)
 OTHERS = {"H-seed1": MODELS / "experiments/contacts/H_seed1.pt",
           "K32": MODELS / "experiments/contacts/K32.pt",
+          "K32-seed1": MODELS / "experiments/contacts/K32_seed1.pt",
           "H40": MODELS / "experiments/contacts/H40.pt",
           "H36": MODELS / "experiments/contacts/H36.pt",
           "H32": MODELS / "experiments/contacts/H32.pt"}
 # validation clutter runs (seed 20000, 20 scenes, scorer_type_prior), compared in pairs
 CLUTTER_RUNS = {"H": "clutter_validation_crease_H", "H-seed1": "clutter_validation_H_seed1",
-                "H@48": "clutter_validation_H_at_48", "K32": "clutter_validation_K32"}
-CLUTTER_PAIRS = (("H", "H-seed1"), ("H", "H@48"), ("H", "K32"), ("H-seed1", "K32"))
+                "H@48": "clutter_validation_H_at_48", "K32": "clutter_validation_K32",
+                "K32-seed1": "clutter_validation_K32_seed1"}
+CLUTTER_PAIRS = (("H", "H-seed1"), ("H", "H@48"), ("H", "K32"), ("H-seed1", "K32"),
+                 ("H", "K32-seed1"), ("H-seed1", "K32-seed1"), ("K32", "K32-seed1"))
 HANDS = ("allegro", "dh3", "inspire", "parallel")
 
 
