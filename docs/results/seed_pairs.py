@@ -45,6 +45,13 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     return min(1.0, 2 * sum(comb(n, i) for i in range(k + 1)) / 2 ** n)
 
 
+def discordance(a_ok: np.ndarray, b_ok: np.ndarray) -> tuple[int, int, int, int, float]:
+    """Two models' outcomes on the same trials: each one's successes, the trials only a and
+    only b gets right, and the McNemar p-value on those."""
+    only_a, only_b = int(np.sum(a_ok & ~b_ok)), int(np.sum(b_ok & ~a_ok))
+    return int(a_ok.sum()), int(b_ok.sum()), only_a, only_b, mcnemar_p(only_a, only_b)
+
+
 def correct(path: Path, ds) -> np.ndarray:
     model = load_model(path)
     beta = predict(model, ds.features, ds.mask, ds.up_grasp, ds.object_grasp, ds.counts)
@@ -63,19 +70,18 @@ def clutter_pairs() -> list[dict]:
     for a, b in CLUTTER_PAIRS:
         if runs[a].keys() != runs[b].keys():
             raise SystemExit(f"{CLUTTER_RUNS[b]}: not the scenes of {CLUTTER_RUNS[a]}")
+        keys = list(runs[a])
+        a_ok, b_ok = (np.array([runs[m][k] for k in keys]) for m in (a, b))
+        hands = np.array([k[0] for k in keys])
         for hand in (*HANDS, "all"):
-            keys = [k for k in runs[a] if hand in ("all", k[0])]
-            only_a = sum(runs[a][k] and not runs[b][k] for k in keys)
-            only_b = sum(runs[b][k] and not runs[a][k] for k in keys)
-            rows.append({"a": a, "b": b, "hand": hand, "trials": len(keys),
-                         "a_successes": sum(runs[a][k] for k in keys),
-                         "b_successes": sum(runs[b][k] for k in keys),
+            sel = np.ones(len(keys), bool) if hand == "all" else hands == hand
+            n_a, n_b, only_a, only_b, pval = discordance(a_ok[sel], b_ok[sel])
+            rows.append({"a": a, "b": b, "hand": hand, "trials": int(sel.sum()),
+                         "a_successes": n_a, "b_successes": n_b,
                          "only_a_succeeds": only_a, "only_b_succeeds": only_b,
-                         "mcnemar_p": mcnemar_p(only_a, only_b)})
-            r = rows[-1]
-            print(f"clutter {a:8s} vs {b:8s} {hand:9s} {r['a_successes']} vs "
-                  f"{r['b_successes']} of {len(keys)}  only {a} {only_a}  only {b} {only_b}  "
-                  f"p {r['mcnemar_p']:.2f}")
+                         "mcnemar_p": pval})
+            print(f"clutter {a:8s} vs {b:8s} {hand:9s} {n_a} vs {n_b} of {int(sel.sum())}  "
+                  f"only {a} {only_a}  only {b} {only_b}  p {pval:.2f}")
     return rows
 
 
@@ -88,16 +94,13 @@ def main() -> None:
         other = correct(path, ds)
         for hand in sorted(set(ds.hands.tolist())):
             sel = ds.hands == hand
-            only_h = int(np.sum(ref[sel] & ~other[sel]))
-            only_o = int(np.sum(other[sel] & ~ref[sel]))
+            n_h, n_o, only_h, only_o, pval = discordance(ref[sel], other[sel])
             rows.append({"model": name, "hand": hand, "trials": int(sel.sum()),
-                         "H_correct": int(ref[sel].sum()), "model_correct": int(other[sel].sum()),
+                         "H_correct": n_h, "model_correct": n_o,
                          "only_H_correct": only_h, "only_model_correct": only_o,
-                         "mcnemar_p": mcnemar_p(only_h, only_o)})
-            r = rows[-1]
-            print(f"{name:8s} {hand:9s} H {r['H_correct']}/{r['trials']}  {name} "
-                  f"{r['model_correct']}  only H {only_h}  only {name} {only_o}  "
-                  f"p {r['mcnemar_p']:.2f}")
+                         "mcnemar_p": pval})
+            print(f"{name:8s} {hand:9s} H {n_h}/{int(sel.sum())}  {name} {n_o}  "
+                  f"only H {only_h}  only {name} {only_o}  p {pval:.2f}")
     out = {"trials": rows, "clutter": clutter_pairs()}
     Path(__file__).with_suffix(".json").write_text(json.dumps(out, indent=2) + "\n")
 
