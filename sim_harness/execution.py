@@ -81,6 +81,9 @@ class GraspCommand:
                    pose_to_matrix(g.pregrasp_pose, "pregrasp_pose"))
 
 
+COUPLING_SOURCES = ("leader", "own_finger", "own_finger_independent")
+
+
 @dataclass
 class ExecutionOptions:
     time_step_s: float = 1 / 240
@@ -103,6 +106,13 @@ class ExecutionOptions:
     hand_contact_stiffness_n_per_m: float | None = None
     hand_contact_damping_n_s_per_m: float | None = None
     hand_friction_anchor: bool = False  # PyBullet's frictionAnchor on every hand link
+    # What a coupled joint tracks (dh3_ceiling.md section 6). "leader": its spec leader's
+    # measured angle (the protocol). "own_finger": a follower whose spec leader is on another
+    # finger tracks the nearest joint of its own finger driven by the same leader, keeping
+    # each finger's linkage rigid. "own_finger_independent": as "own_finger", and a finger's
+    # first such joint tracks the leader's commanded angle, so each finger closes until it
+    # is itself blocked. A probe knob.
+    coupling_source: Literal["leader", "own_finger", "own_finger_independent"] = "leader"
     joint_force_nm: float = 5.0  # used where the URDF gives no effort limit
     base_force_n: float = 300.0
     collision_tolerance_m: float = 0.002
@@ -115,6 +125,8 @@ class ExecutionOptions:
                 stiffness is None or self.hand_contact_damping_n_s_per_m < 0):
             raise ValueError("hand_contact_damping_n_s_per_m needs "
                              "hand_contact_stiffness_n_per_m and must be >= 0")
+        if self.coupling_source not in COUPLING_SOURCES:
+            raise ValueError(f"coupling_source must be one of {COUPLING_SOURCES}")
 
 
 def apply_physics(cid: int, opts: ExecutionOptions) -> None:
@@ -174,8 +186,11 @@ class LoadedHand:
         self.joint_ids = [index[n] for n in command.joint_names]
         followers = {c.follower for c in asset.couplings}
         self.leader_cols = [i for i, n in enumerate(command.joint_names) if n not in followers]
-        self.couplings = [(index[c.follower], index[c.leader], c.ratio, c.offset)
-                          for c in asset.couplings if c.follower in index and c.leader in index]
+        self.couplings = _coupling_sources(
+            [c for c in asset.couplings if c.follower in index and c.leader in index], index,
+            {j: p.getJointInfo(self.body, j, physicsClientId=cid)[16]
+             for j in range(p.getNumJoints(self.body, physicsClientId=cid))},
+            opts.coupling_source)
         contact: dict[str, float] = {}  # nothing new for PyBullet by default: the protocol
         if opts.hand_contact_stiffness_n_per_m is not None:
             contact = {"contactStiffness": opts.hand_contact_stiffness_n_per_m,
@@ -213,10 +228,12 @@ class LoadedHand:
             j = self.joint_ids[col]
             p.setJointMotorControl2(self.body, j, p.POSITION_CONTROL, float(q_target[col]),
                                     force=self.max_force[j], physicsClientId=self.cid)
-        for follower, leader, ratio, offset in self.couplings:
-            q_leader = p.getJointState(self.body, leader, physicsClientId=self.cid)[0]
+        commanded = dict(zip(self.joint_ids, np.asarray(q_target, dtype=float), strict=True))
+        for follower, source, ratio, offset, use_command in self.couplings:
+            q_source = (commanded[source] if use_command and source in commanded else
+                        p.getJointState(self.body, source, physicsClientId=self.cid)[0])
             p.setJointMotorControl2(self.body, follower, p.POSITION_CONTROL,
-                                    ratio * q_leader + offset, force=self.max_force[follower],
+                                    ratio * q_source + offset, force=self.max_force[follower],
                                     physicsClientId=self.cid)
 
     def penetrating(self, bodies: list[int], tolerance_m: float) -> list[int]:
@@ -234,6 +251,39 @@ class LoadedHand:
     def remove(self) -> None:
         p.removeConstraint(self.constraint, physicsClientId=self.cid)
         p.removeBody(self.body, physicsClientId=self.cid)
+
+
+def _coupling_sources(couplings: list[Coupling], index: dict[str, int],
+                      parent: dict[int, int], mode: str,
+                      ) -> list[tuple[int, int, float, float, bool]]:
+    """Per follower: (joint, source joint, ratio, offset, track the source's command).
+
+    With ``mode`` "leader" the source is the spec leader, measured. Otherwise a follower
+    whose leader is not among its ancestors (another finger) is re-expressed on its nearest
+    ancestor driven by the same leader: q_f = r_f (q_a - o_a) / r_a + o_f, which equals the
+    spec's map whenever q_a follows the leader."""
+    def ancestors(j: int) -> list[int]:
+        out = []
+        while parent.get(j, -1) >= 0:
+            j = parent[j]
+            out.append(j)
+        return out
+
+    by_joint = {index[c.follower]: c for c in couplings}
+    out = []
+    for c in couplings:
+        f, lead = index[c.follower], index[c.leader]
+        if mode == "leader" or lead in ancestors(f):
+            out.append((f, lead, c.ratio, c.offset, False))
+            continue
+        via = next((a for a in ancestors(f) if a in by_joint
+                    and by_joint[a].leader == c.leader and by_joint[a].ratio != 0), None)
+        if via is None:  # a finger's first coupled joint
+            out.append((f, lead, c.ratio, c.offset, mode == "own_finger_independent"))
+        else:
+            r = c.ratio / by_joint[via].ratio
+            out.append((f, via, r, c.offset - r * by_joint[via].offset, False))
+    return out
 
 
 def smooth_steps(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:

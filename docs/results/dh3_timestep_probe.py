@@ -1,5 +1,5 @@
-"""Does dh3's label settle with a finer physics step, more solver iterations, or softer or
-anchored hand contacts? (dh3_ceiling.md, sections 3 to 5.)
+"""Does dh3's label settle with a finer physics step, more solver iterations, softer or
+anchored hand contacts, or another coupling emulation? (dh3_ceiling.md, sections 3 to 6.)
 
 Every dh3 validation trial is run at a time step, once at the recorded pose and once with
 the hand base moved 3 mm and turned 3 degrees in a random direction (the same direction as
@@ -8,6 +8,7 @@ the hand base moved 3 mm and turned 3 degrees in a random direction (the same di
 
     python docs/results/dh3_timestep_probe.py 960 [240:200 ...]   # steps/s[:iterations]
     python docs/results/dh3_timestep_probe.py 240:50:stiffness=3e4:damping=100 240:50:anchor=1
+    python docs/results/dh3_timestep_probe.py 240:50:coupling=own_finger
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ OUT = Path(__file__).with_suffix(".json")
 
 # probe argument -> ExecutionOptions field, for the hand's contact model (section 5)
 CONTACT = {"stiffness": "hand_contact_stiffness_n_per_m",
-           "damping": "hand_contact_damping_n_s_per_m", "anchor": "hand_friction_anchor"}
+           "damping": "hand_contact_damping_n_s_per_m", "anchor": "hand_friction_anchor",
+           "coupling": "coupling_source"}
 
 
 def _labels(job: tuple[list[dict], float, float, ExecutionOptions]) -> list[int]:
@@ -38,7 +40,7 @@ def _labels(job: tuple[list[dict], float, float, ExecutionOptions]) -> list[int]
     return [o.label for o in replay_outcomes(records, jitter_m, jitter_deg, options=options)]
 
 
-def main(settings: list[tuple[int, int, dict[str, float]]]) -> None:
+def main(settings: list[tuple[int, int, dict[str, float | bool | str]]]) -> None:
     records = [r for r in load_records(ROOT) if r["hand"] == "dh3"]
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
     recorded = np.array([r["label"] for g in groups for r in g])
@@ -69,11 +71,12 @@ def main(settings: list[tuple[int, int, dict[str, float]]]) -> None:
             OUT.write_text(json.dumps(rows, indent=2) + "\n")
 
 
-def _setting(arg: str) -> tuple[int, int, dict[str, float]]:
+def _setting(arg: str) -> tuple[int, int, dict[str, float | bool | str]]:
     """'hz[:iterations][:key=value ...]', e.g. '240:50:stiffness=3e4:damping=100'."""
     hz, *rest = arg.split(":")
     iterations = int(rest.pop(0)) if rest and "=" not in rest[0] else 50
-    contact = {k: float(v) for k, v in (kv.split("=") for kv in rest)}
+    contact: dict[str, float | bool | str] = {
+        k: v if k == "coupling" else float(v) for k, v in (kv.split("=") for kv in rest)}
     unknown = set(contact) - set(CONTACT)
     if unknown:
         raise SystemExit(f"unknown contact setting {sorted(unknown)}; known: {sorted(CONTACT)}")

@@ -109,3 +109,30 @@ def test_contact_options_refuse_what_pybullet_would_misread() -> None:
         ExecutionOptions(hand_contact_stiffness_n_per_m=0.0)
     with pytest.raises(ValueError, match="hand_contact_damping_n_s_per_m"):
         ExecutionOptions(hand_contact_damping_n_s_per_m=100.0)  # damping of a rigid contact
+
+
+def test_coupling_source_keeps_each_dh3_finger_rigid_only_when_asked(
+        world: tuple[int, int, int]) -> None:
+    cid, _, _ = world
+    asset, command = top_down_command("dh3")
+
+    def sources(mode: str) -> dict[str, tuple[str, float, bool]]:
+        hand = LoadedHand(cid, asset, command, ExecutionOptions(coupling_source=mode))
+        name = {j: p.getJointInfo(hand.body, j, physicsClientId=cid)[1].decode()
+                for j in range(p.getNumJoints(hand.body, physicsClientId=cid))}
+        p.removeBody(hand.body, physicsClientId=cid)
+        return {name[f]: (name[s], r, cmd) for f, s, r, _, cmd in hand.couplings}
+
+    protocol = sources("leader")  # the spec's leader, measured: every recorded label
+    assert protocol["f2_tip_joint"] == ("f1_joint", -1.0, False)
+    assert protocol["f2_joint"] == ("f1_joint", 1.0, False)
+    rigid = sources("own_finger")  # each tip follows its own finger, as the URDF's mimic
+    assert rigid["f2_tip_joint"] == ("f2_joint", -1.0, False)
+    assert rigid["f3_tip_joint"] == ("f3_joint", -1.0, False)
+    assert rigid["f1_tip_joint"] == ("f1_joint", -1.0, False)
+    assert rigid["f2_joint"] == ("f1_joint", 1.0, False)
+    independent = sources("own_finger_independent")
+    assert independent["f2_joint"] == ("f1_joint", 1.0, True)  # f1's command, not its angle
+    assert independent["f2_tip_joint"] == ("f2_joint", -1.0, False)
+    with pytest.raises(ValueError, match="coupling_source"):
+        ExecutionOptions(coupling_source="nearest")  # type: ignore[arg-type]
