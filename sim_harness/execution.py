@@ -21,7 +21,7 @@ import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 import pybullet as p
@@ -81,7 +81,8 @@ class GraspCommand:
                    pose_to_matrix(g.pregrasp_pose, "pregrasp_pose"))
 
 
-COUPLING_SOURCES = ("leader", "own_finger", "own_finger_independent")
+CouplingSource = Literal["leader", "own_finger", "own_finger_independent"]
+COUPLING_SOURCES: tuple[str, ...] = get_args(CouplingSource)
 
 
 @dataclass
@@ -112,7 +113,7 @@ class ExecutionOptions:
     # each finger's linkage rigid. "own_finger_independent": as "own_finger", and a finger's
     # first such joint tracks the leader's commanded angle, so each finger closes until it
     # is itself blocked. A probe knob.
-    coupling_source: Literal["leader", "own_finger", "own_finger_independent"] = "leader"
+    coupling_source: CouplingSource = "leader"
     joint_force_nm: float = 5.0  # used where the URDF gives no effort limit
     base_force_n: float = 300.0
     collision_tolerance_m: float = 0.002
@@ -190,7 +191,7 @@ class LoadedHand:
             [c for c in asset.couplings if c.follower in index and c.leader in index], index,
             {j: p.getJointInfo(self.body, j, physicsClientId=cid)[16]
              for j in range(p.getNumJoints(self.body, physicsClientId=cid))},
-            opts.coupling_source)
+            self.joint_ids, opts.coupling_source)
         contact: dict[str, float] = {}  # nothing new for PyBullet by default: the protocol
         if opts.hand_contact_stiffness_n_per_m is not None:
             contact = {"contactStiffness": opts.hand_contact_stiffness_n_per_m,
@@ -228,9 +229,8 @@ class LoadedHand:
             j = self.joint_ids[col]
             p.setJointMotorControl2(self.body, j, p.POSITION_CONTROL, float(q_target[col]),
                                     force=self.max_force[j], physicsClientId=self.cid)
-        commanded = dict(zip(self.joint_ids, np.asarray(q_target, dtype=float), strict=True))
-        for follower, source, ratio, offset, use_command in self.couplings:
-            q_source = (commanded[source] if use_command and source in commanded else
+        for follower, source, ratio, offset, command_col in self.couplings:
+            q_source = (float(q_target[command_col]) if command_col is not None else
                         p.getJointState(self.body, source, physicsClientId=self.cid)[0])
             p.setJointMotorControl2(self.body, follower, p.POSITION_CONTROL,
                                     ratio * q_source + offset, force=self.max_force[follower],
@@ -254,9 +254,10 @@ class LoadedHand:
 
 
 def _coupling_sources(couplings: list[Coupling], index: dict[str, int],
-                      parent: dict[int, int], mode: str,
-                      ) -> list[tuple[int, int, float, float, bool]]:
-    """Per follower: (joint, source joint, ratio, offset, track the source's command).
+                      parent: dict[int, int], joint_ids: list[int], mode: CouplingSource,
+                      ) -> list[tuple[int, int, float, float, int | None]]:
+    """Per follower: (joint, source joint, ratio, offset, the command column to track instead
+    of the source's measured angle, or None).
 
     With ``mode`` "leader" the source is the spec leader, measured. Otherwise a follower
     whose leader is not among its ancestors (another finger) is re-expressed on its nearest
@@ -271,18 +272,21 @@ def _coupling_sources(couplings: list[Coupling], index: dict[str, int],
 
     by_joint = {index[c.follower]: c for c in couplings}
     out = []
+    out: list[tuple[int, int, float, float, int | None]] = []
     for c in couplings:
         f, lead = index[c.follower], index[c.leader]
-        if mode == "leader" or lead in ancestors(f):
-            out.append((f, lead, c.ratio, c.offset, False))
+        up = ancestors(f)
+        if mode == "leader" or lead in up:
+            out.append((f, lead, c.ratio, c.offset, None))
             continue
-        via = next((a for a in ancestors(f) if a in by_joint
+        via = next((a for a in up if a in by_joint
                     and by_joint[a].leader == c.leader and by_joint[a].ratio != 0), None)
         if via is None:  # a finger's first coupled joint
-            out.append((f, lead, c.ratio, c.offset, mode == "own_finger_independent"))
+            track = mode == "own_finger_independent" and lead in joint_ids
+            out.append((f, lead, c.ratio, c.offset, joint_ids.index(lead) if track else None))
         else:
             r = c.ratio / by_joint[via].ratio
-            out.append((f, via, r, c.offset - r * by_joint[via].offset, False))
+            out.append((f, via, r, c.offset - r * by_joint[via].offset, None))
     return out
 
 

@@ -29,7 +29,8 @@ ROOT = Path("data/scorer/v2/validation")
 OUT = Path(__file__).with_suffix(".json")
 
 
-# probe argument -> ExecutionOptions field, for the hand's contact model (section 5)
+# probe argument -> ExecutionOptions field: the hand's contact model (section 5) and its
+# coupling emulation (section 6)
 CONTACT = {"stiffness": "hand_contact_stiffness_n_per_m",
            "damping": "hand_contact_damping_n_s_per_m", "anchor": "hand_friction_anchor",
            "coupling": "coupling_source"}

@@ -121,7 +121,7 @@ def test_coupling_source_keeps_each_dh3_finger_rigid_only_when_asked(
         name = {j: p.getJointInfo(hand.body, j, physicsClientId=cid)[1].decode()
                 for j in range(p.getNumJoints(hand.body, physicsClientId=cid))}
         p.removeBody(hand.body, physicsClientId=cid)
-        return {name[f]: (name[s], r, cmd) for f, s, r, _, cmd in hand.couplings}
+        return {name[f]: (name[s], r, col is not None) for f, s, r, _, col in hand.couplings}
 
     protocol = sources("leader")  # the spec's leader, measured: every recorded label
     assert protocol["f2_tip_joint"] == ("f1_joint", -1.0, False)
