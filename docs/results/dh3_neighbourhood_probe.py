@@ -71,14 +71,23 @@ def served_beta() -> np.ndarray:
     return np.asarray(beta)[ds.hands == HAND]
 
 
+def _majority_correct(labels: np.ndarray, recorded: np.ndarray) -> np.ndarray:
+    """Per trial, whether the majority of the replays ([R, N] bool) gives the recorded label;
+    ties count half."""
+    held, r = labels.sum(axis=0), len(labels)
+    return np.where(2 * held == r, 0.5, (2 * held > r) == (recorded > 0.5))
+
+
+def _majority_accuracy(labels: np.ndarray, recorded: np.ndarray) -> float:
+    return float(_majority_correct(labels, recorded).mean())
+
+
 def report(recorded: np.ndarray, stored: dict[str, list]) -> dict:
     runs = np.array([stored[s] for s in sorted(stored, key=int)])  # [R, N, 3]
     labels, translation_m, rotation_deg = runs[..., 0] > 0.5, runs[..., 1], runs[..., 2]
     held = labels.sum(axis=0)
     R = len(runs)
-    p = held / R
-    # the majority of the replays, ties counted half right
-    ideal = np.where(2 * held == R, 0.5, (2 * held > R) == (recorded > 0.5))
+    ideal = _majority_correct(labels, recorded)
     beta = served_beta()
     correct = (beta > 0.5) == (recorded > 0.5)
     settled = (held == 0) | (held == R)
@@ -108,6 +117,22 @@ def report(recorded: np.ndarray, stored: dict[str, list]) -> dict:
         "of_which_near_misses_under_1.5x_limits": int(near.sum()),
         "unsettled_failing_replays_over_rotation_only": int(np.sum(
             fails & (translation_m < TRANSLATION_LIMIT_M))),
+        # per number of replays that hold: how the recorded label, the ideal and H fare
+        "by_replays_held": {f"{k}/{R}": {
+            "trials": int(np.sum(held == k)),
+            "recorded_stable": float(np.mean(recorded[held == k] > 0.5)),
+            "ideal_3mm_accuracy": float(np.mean(ideal[held == k])),
+            "served_accuracy": float(np.mean(correct[held == k])),
+            "served_mean_beta": float(np.mean(beta[held == k])),
+        } for k in range(R + 1) if np.any(held == k)},
+        "ideal_3mm_accuracy_on_settled": float(ideal[settled].mean()),
+        "ideal_3mm_accuracy_on_unsettled": float(ideal[flipped].mean()) if flipped.any()
+        else None,
+        # the ideal from the first r replays: a lower estimate that rises with r
+        "ideal_3mm_accuracy_by_replays": {str(r): _majority_accuracy(labels[:r], recorded)
+                                          for r in range(2, R + 1, 2)},
+        "served_accuracy_by_threshold": {f"{t:.2f}": float(np.mean(
+            (beta > t) == (recorded > 0.5))) for t in np.arange(0.30, 0.71, 0.05)},
     }
 
 
