@@ -148,11 +148,14 @@ def throughput_runs(model: torch.nn.Module, jobs: list[tuple], repeats: int = SP
 
 
 def roc_points(score: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(false-positive rate, true-positive rate) over every threshold, high to low."""
+    """(false-positive rate, true-positive rate) at every distinct threshold, high to low.
+    Tied scores move together (a diagonal step), so the area under the curve is `roc_auc`'s
+    whatever order the trials come in."""
     order = np.argsort(-score, kind="stable")
-    y = labels[order] > 0.5
-    tpr = np.concatenate([[0.0], np.cumsum(y) / max(y.sum(), 1)])
-    fpr = np.concatenate([[0.0], np.cumsum(~y) / max((~y).sum(), 1)])
+    s, y = score[order], labels[order] > 0.5
+    last_of_tie = np.append(s[1:] != s[:-1], True)
+    tpr = np.concatenate([[0.0], (np.cumsum(y) / max(y.sum(), 1))[last_of_tie]])
+    fpr = np.concatenate([[0.0], (np.cumsum(~y) / max((~y).sum(), 1))[last_of_tie]])
     return fpr, tpr
 
 

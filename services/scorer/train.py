@@ -445,11 +445,16 @@ def predict(model: DecisionModel, features: np.ndarray, mask: np.ndarray,
 
 
 def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
+    """The chance that a random positive scores above a random negative, ties counting half
+    (Mann-Whitney with mid-ranks): an analytic score that is 0 for many grasps must not be
+    ranked by the order the trials come in."""
+    from scipy.stats import rankdata
+
     pos, neg = scores[labels > 0.5], scores[labels <= 0.5]
     if len(pos) == 0 or len(neg) == 0:
         return float("nan")
-    ranks = np.concatenate([pos, neg]).argsort().argsort().astype(np.float64)
-    return float((ranks[:len(pos)].sum() - len(pos) * (len(pos) - 1) / 2) / (len(pos) * len(neg)))
+    ranks = rankdata(np.concatenate([pos, neg]), method="average")  # 1-based
+    return float((ranks[:len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
 
 
 def evaluate(beta: np.ndarray, ds: HoiDataset) -> dict[str, dict[str, float]]:
