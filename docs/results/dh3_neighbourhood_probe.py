@@ -1,18 +1,20 @@
 """Are dh3's uncertain grasps coin tosses, or spread out? (dh3_ceiling.md, section 8.)
 
 Every dh3 validation trial replayed ``REPLAYS`` times at the protocol's settings, each replay
-in its own random direction (`replay_outcomes` seeds 1..REPLAYS), the hand base moved 3 mm and
-turned 3 degrees. Per trial: the chance p that the grasp holds within that neighbourhood, the
-majority of the replays as an ideal 3 mm scorer, and the served model's errors split by
-whether the neighbourhood is settled (p = 0 or 1). Resumable: each finished seed is kept in
-the JSON. Validation only. Run from the repository root:
+in its own random direction (`replay_outcomes` seeds 1..REPLAYS), the hand base moved d mm and
+turned d degrees (3 by default). Per trial: the chance p that the grasp holds within that
+neighbourhood, the majority of the replays as an ideal scorer at that resolution, and the
+served model's errors split by whether the neighbourhood is settled (p = 0 or 1). Resumable:
+each finished seed is kept in the JSON (``dh3_neighbourhood_probe.json`` at 3 mm,
+``dh3_neighbourhood_probe_<d>mm.json`` otherwise). Validation only. From the repository root:
 
-    python docs/results/dh3_neighbourhood_probe.py            # replay, then report
-    python docs/results/dh3_neighbourhood_probe.py --report   # report what is stored
+    python docs/results/dh3_neighbourhood_probe.py [--jitter-mm D]            # replay, report
+    python docs/results/dh3_neighbourhood_probe.py [--jitter-mm D] --report   # what is stored
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
@@ -26,35 +28,40 @@ from services.scorer.train import load_records, record_groups
 
 ROOT = Path("data/scorer/v2/validation")
 WEIGHTS = Path("data/scorer/models/decision_model.pt")
-OUT = Path(__file__).with_suffix(".json")
 HAND = "dh3"
 REPLAYS = 8
-JITTER_M, JITTER_DEG = 0.003, 3.0
 TRANSLATION_LIMIT_M, ROTATION_LIMIT_DEG = 0.05, 30.0  # the protocol's success thresholds
 
 
-def _outcomes(job: tuple[list[dict], int]) -> list[list[float]]:
-    records, seed = job
+def out_path(jitter_mm: float) -> Path:
+    base = Path(__file__).with_suffix("")
+    return Path(f"{base}.json" if jitter_mm == 3 else f"{base}_{jitter_mm:g}mm.json")
+
+
+def _outcomes(job: tuple[list[dict], int, float]) -> list[list[float]]:
+    records, seed, jitter_mm = job
     return [[o.label, o.translation_m, o.rotation_deg]
-            for o in replay_outcomes(records, JITTER_M, JITTER_DEG, seed=seed)]
+            for o in replay_outcomes(records, jitter_mm / 1000, jitter_mm, seed=seed)]
 
 
-def replay(groups: list[list[dict]], stored: dict[str, list]) -> None:
+def replay(groups: list[list[dict]], stored: dict[str, list], jitter_mm: float) -> None:
     """Runs the seeds not yet in ``stored`` ({seed: [trial][label, translation_m,
     rotation_deg]}), saving after each."""
+    out = out_path(jitter_mm)
     with ProcessPoolExecutor(2) as pool:
         for seed in range(1, REPLAYS + 1):
             if str(seed) in stored:
                 continue
             t0, rows = time.monotonic(), []
-            for n, out in enumerate(pool.map(_outcomes, [(g, seed) for g in groups])):
+            for n, out in enumerate(pool.map(_outcomes, [(g, seed, jitter_mm) for g in groups])):
                 rows += out
                 print(f"\r  seed {seed}/{REPLAYS}: objects {n + 1}/{len(groups)} "
                       f"{time.monotonic() - t0:5.0f} s", end="", file=sys.stderr, flush=True)
             print(file=sys.stderr)
             stored[str(seed)] = rows
-            OUT.write_text(json.dumps({"hand": HAND, "split": ROOT.name, "jitter_m": JITTER_M,
-                                       "jitter_deg": JITTER_DEG, "replays": stored}) + "\n")
+            out.write_text(json.dumps({"hand": HAND, "split": ROOT.name,
+                                       "jitter_m": jitter_mm / 1000, "jitter_deg": jitter_mm,
+                                       "replays": stored}) + "\n")
 
 
 def served_beta() -> np.ndarray:
@@ -103,7 +110,7 @@ def report(recorded: np.ndarray, stored: dict[str, list]) -> dict:
         "p_histogram": {f"{k}/{R}": int(np.sum(held == k)) for k in range(R + 1)},
         "settled_fraction": float(settled.mean()),
         "agreement_with_recorded": float(np.mean(labels == (recorded > 0.5)[None])),
-        "ideal_3mm_accuracy": float(ideal.mean()),
+        "ideal_accuracy": float(ideal.mean()),
         "served_accuracy": float(correct.mean()),
         "served_errors_on_settled_points": float(np.sum(~correct & settled) / n),
         "served_errors_on_unsettled_points": float(np.sum(~correct & flipped) / n),
@@ -121,34 +128,40 @@ def report(recorded: np.ndarray, stored: dict[str, list]) -> dict:
         "by_replays_held": {f"{k}/{R}": {
             "trials": int(np.sum(held == k)),
             "recorded_stable": float(np.mean(recorded[held == k] > 0.5)),
-            "ideal_3mm_accuracy": float(np.mean(ideal[held == k])),
+            "ideal_accuracy": float(np.mean(ideal[held == k])),
             "served_accuracy": float(np.mean(correct[held == k])),
             "served_mean_beta": float(np.mean(beta[held == k])),
         } for k in range(R + 1) if np.any(held == k)},
-        "ideal_3mm_accuracy_on_settled": float(ideal[settled].mean()),
-        "ideal_3mm_accuracy_on_unsettled": float(ideal[flipped].mean()) if flipped.any()
+        "ideal_accuracy_on_settled": float(ideal[settled].mean()),
+        "ideal_accuracy_on_unsettled": float(ideal[flipped].mean()) if flipped.any()
         else None,
         # the ideal from the first r replays: a lower estimate that rises with r
-        "ideal_3mm_accuracy_by_replays": {str(r): _majority_accuracy(labels[:r], recorded)
+        "ideal_accuracy_by_replays": {str(r): _majority_accuracy(labels[:r], recorded)
                                           for r in range(2, R + 1, 2)},
         "served_accuracy_by_threshold": {f"{t:.2f}": float(np.mean(
             (beta > t) == (recorded > 0.5))) for t in np.arange(0.30, 0.71, 0.05)},
     }
 
 
-def main(report_only: bool) -> None:
+def main(report_only: bool, jitter_mm: float) -> None:
+    out = out_path(jitter_mm)
     records = [r for r in load_records(ROOT) if r["hand"] == HAND]
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
     recorded = np.array([r["label"] for g in groups for r in g], np.float64)
-    stored = json.loads(OUT.read_text())["replays"] if OUT.exists() else {}
+    stored = json.loads(out.read_text())["replays"] if out.exists() else {}
     if not report_only:
-        replay(groups, stored)
+        replay(groups, stored, jitter_mm)
     result = report(recorded, stored)
     print(json.dumps(result, indent=2))
-    payload = json.loads(OUT.read_text())
+    payload = json.loads(out.read_text())
     payload["report"] = result
-    OUT.write_text(json.dumps(payload) + "\n")
+    out.write_text(json.dumps(payload) + "\n")
 
 
 if __name__ == "__main__":
-    main("--report" in sys.argv[1:])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--jitter-mm", type=float, default=3.0,
+                        help="hand base moved this many mm and turned as many degrees")
+    parser.add_argument("--report", action="store_true", help="report what is stored")
+    args = parser.parse_args()
+    main(args.report, args.jitter_mm)
