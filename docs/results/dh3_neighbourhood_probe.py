@@ -1,4 +1,4 @@
-"""Are dh3's uncertain grasps coin tosses, or spread out? (dh3_ceiling.md, section 8.)
+"""Are dh3's uncertain grasps coin tosses, or spread out? (dh3_ceiling.md, sections 8-9.)
 
 Every dh3 validation trial replayed ``REPLAYS`` times at the protocol's settings, each replay
 in its own random direction (`replay_outcomes` seeds 1..REPLAYS), the hand base moved d mm and
@@ -6,7 +6,8 @@ turned d degrees (3 by default). Per trial: the chance p that the grasp holds wi
 neighbourhood, the majority of the replays as an ideal scorer at that resolution, and the
 served model's errors split by whether the neighbourhood is settled (p = 0 or 1). Resumable:
 each finished seed is kept in the JSON (``dh3_neighbourhood_probe.json`` at 3 mm,
-``dh3_neighbourhood_probe_<d>mm.json`` otherwise). Validation only. From the repository root:
+``dh3_neighbourhood_probe_<d>mm.json`` otherwise); the report goes in it and, as a picture,
+in the PNG beside it. Validation only. From the repository root:
 
     python docs/results/dh3_neighbourhood_probe.py [--jitter-mm D]            # replay, report
     python docs/results/dh3_neighbourhood_probe.py [--jitter-mm D] --report   # what is stored
@@ -47,7 +48,7 @@ def _outcomes(job: tuple[list[dict], int, float]) -> list[list[float]]:
 def replay(groups: list[list[dict]], stored: dict[str, list], jitter_mm: float) -> None:
     """Runs the seeds not yet in ``stored`` ({seed: [trial][label, translation_m,
     rotation_deg]}), saving after each."""
-    out = out_path(jitter_mm)
+    path = out_path(jitter_mm)
     with ProcessPoolExecutor(2) as pool:
         for seed in range(1, REPLAYS + 1):
             if str(seed) in stored:
@@ -59,9 +60,9 @@ def replay(groups: list[list[dict]], stored: dict[str, list], jitter_mm: float) 
                       f"{time.monotonic() - t0:5.0f} s", end="", file=sys.stderr, flush=True)
             print(file=sys.stderr)
             stored[str(seed)] = rows
-            out.write_text(json.dumps({"hand": HAND, "split": ROOT.name,
-                                       "jitter_m": jitter_mm / 1000, "jitter_deg": jitter_mm,
-                                       "replays": stored}) + "\n")
+            path.write_text(json.dumps({"hand": HAND, "split": ROOT.name,
+                                        "jitter_m": jitter_mm / 1000, "jitter_deg": jitter_mm,
+                                        "replays": stored}) + "\n")
 
 
 def served_beta() -> np.ndarray:
@@ -143,6 +144,35 @@ def report(recorded: np.ndarray, stored: dict[str, list]) -> dict:
     }
 
 
+def plot(result: dict, jitter_mm: float, path: Path) -> None:
+    """Per number of replays that hold: how many trials, and the ideal's and H's accuracy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bins = result["by_replays_held"]
+    x = np.arange(len(bins))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    top.bar(x, [b["trials"] for b in bins.values()], color="0.6")
+    top.set(ylabel="dh3 validation trials",
+            title=f"dh3, {jitter_mm:g} mm / {jitter_mm:g}° replays: ideal "
+                  f"{result['ideal_accuracy']:.1%}, served H {result['served_accuracy']:.1%}")
+    bottom.plot(x, [b["ideal_accuracy"] for b in bins.values()], "o-",
+                label="ideal (majority of the replays)")
+    bottom.plot(x, [b["served_accuracy"] for b in bins.values()], "s-",
+                label="served H, beta > 0.5")
+    bottom.plot(x, [b["served_mean_beta"] for b in bins.values()], "^--", color="0.4",
+                label="H's mean beta")
+    bottom.set(xticks=x, xticklabels=list(bins), ylim=(0, 1.02),
+               xlabel=f"replays that hold, of {result['replays_per_trial']}",
+               ylabel="accuracy / beta")
+    bottom.legend(fontsize=8, loc="lower center")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(report_only: bool, jitter_mm: float) -> None:
     out = out_path(jitter_mm)
     records = [r for r in load_records(ROOT) if r["hand"] == HAND]
@@ -156,6 +186,7 @@ def main(report_only: bool, jitter_mm: float) -> None:
     payload = json.loads(out.read_text())
     payload["report"] = result
     out.write_text(json.dumps(payload) + "\n")
+    plot(result, jitter_mm, out.with_suffix(".png"))
 
 
 if __name__ == "__main__":
