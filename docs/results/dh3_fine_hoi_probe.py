@@ -1,0 +1,80 @@
+"""dh3-only probe (docs/results/dh3_ceiling.md, section 10): does an HOI sampled finer than the
+served one (hand surface 6 mm, object 3 mm) let the decision model read dh3 grasps closer to
+the 1 mm ideal of section 9?
+
+The section 1 mesh recipe (`scorer train --hands dh3 --epochs 40 --object-context
+--label-weights natural --coord-noise-m 0.0005 --contact-dropout 0.3`, complete mesh surface
+in training and validation) with dh3's hand surface sampled every ``hand_mm`` and the object
+surface every ``object_mm``. Validation only. From the repository root:
+``python docs/results/dh3_fine_hoi_probe.py HAND_MM OBJECT_MM`` (e.g. ``2 1.5``).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import torch
+
+import services.hands.registry as registry
+import services.scorer.train as train_lib
+from services.hands.model import model_from_text
+from services.scorer.model import ModelConfig
+
+ROOTS = ["data/scorer/v2/train", "data/scorer/v2/train_rendered",
+         "data/scorer/v2/train_dh3_seed3"]
+COORD_SIGMA_M, CONTACT_DROPOUT = 0.0005, 0.3  # section 1's finest recipe
+
+
+def fine_dh3(hand_mm: float):
+    """dh3 as built in, its surface sampled every ``hand_mm`` (spec.surface_spacing_m)."""
+    d = registry.hand_dir("dh3")
+    spec = re.sub(r"(?m)^surface_spacing_m:.*$", f"surface_spacing_m: {hand_mm / 1000:g}",
+                  (d / "spec.yaml").read_text())
+    return model_from_text((d / "hand.urdf").read_text(), spec, d)
+
+
+def dh3_dataset(roots: list[str], cache: Path) -> train_lib.HoiDataset:
+    if cache.is_file():
+        return train_lib.load_dataset(cache)
+    records = [r for root in roots for r in train_lib.load_records(Path(root))
+               if r["hand"] == "dh3"]
+    ds = train_lib.build_dataset(records, source="mesh")
+    train_lib.save_dataset(ds, cache)
+    return ds
+
+
+def main(hand_mm: float, object_mm: float) -> None:
+    hand = fine_dh3(hand_mm)
+    print(f"dh3 surface points: {len(hand.surface_xyz_link)} at {hand_mm:g} mm", file=sys.stderr)
+    # build_dataset takes the hand by name and the object spacing from the module (the
+    # cloud workers are forked after this, so they see it too)
+    registry.load_hand = lambda name, with_tables=True: hand
+    train_lib.OBJECT_SPACING_M = object_mm / 1000
+    train_lib.OBJECT_SAMPLES_MAX = 1 << 17
+    out = Path(f"/tmp/dh3_fine_hoi_{hand_mm:g}_{object_mm:g}")
+    out.mkdir(parents=True, exist_ok=True)
+    train = dh3_dataset(ROOTS, out / "train.npz")
+    val = dh3_dataset(["data/scorer/v2/validation"], out / "validation.npz")
+    print(f"mean contacts per dh3 trial: train {train.counts.mean():.0f}", file=sys.stderr)
+    torch.set_num_threads(1)
+    card = train_lib.train_with_card(
+        train, ["dh3"], out / "model.pt", ModelConfig(object_context=True), epochs=40, lr=3e-3,
+        evals={"validation": val}, provenance={"hand_spacing_m": hand_mm / 1000,
+                                               "object_spacing_m": object_mm / 1000},
+        coord_sigma_m=COORD_SIGMA_M, contact_dropout=CONTACT_DROPOUT, label_weights="natural")
+    result = {"hand_mm": hand_mm, "object_mm": object_mm,
+              "mean_contacts_train": float(train.counts.mean()),
+              "training_seconds": card.get("training_seconds"),
+              **{name: rows["dh3"] for name, rows in card["eval"].items()}}
+    print(json.dumps(result))
+    path = Path(__file__).with_suffix(".json")
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    stored[f"hand {hand_mm:g} mm, object {object_mm:g} mm"] = result
+    path.write_text(json.dumps(stored, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main(float(sys.argv[1]), float(sys.argv[2]))
