@@ -33,7 +33,11 @@ def fine_dh3(hand_mm: float):
     d = registry.hand_dir("dh3")
     spec = re.sub(r"(?m)^surface_spacing_m:.*$", f"surface_spacing_m: {hand_mm / 1000:g}",
                   (d / "spec.yaml").read_text())
-    return model_from_text((d / "hand.urdf").read_text(), spec, d)
+    hand = model_from_text((d / "hand.urdf").read_text(), spec, d, with_tables=False)
+    # the lookup tables (grasp frames per type and width) are the built-in ones the trials
+    # were made with; the surface spacing plays no part in them
+    hand.tables = registry.load_hand("dh3").tables
+    return hand
 
 
 def dh3_dataset(roots: list[str], cache: Path) -> train_lib.HoiDataset:
