@@ -27,8 +27,9 @@ from services.hands.model import model_from_text
 from services.scorer.hoi import extract_hoi
 from services.scorer.model import ModelConfig
 
-ROOTS = ["data/scorer/v2/train", "data/scorer/v2/train_rendered",
-         "data/scorer/v2/train_dh3_seed3"]
+sys.path.insert(0, str(Path(__file__).parent))
+from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset  # section 1's loader
+
 COORD_SIGMA_M, CONTACT_DROPOUT = 0.0005, 0.3  # section 1's finest recipe
 
 
@@ -44,16 +45,6 @@ def fine_dh3(hand_mm: float):
     return hand
 
 
-def dh3_dataset(roots: list[str], cache: Path) -> train_lib.HoiDataset:
-    if cache.is_file():
-        return train_lib.load_dataset(cache)
-    records = [r for root in roots for r in train_lib.load_records(Path(root))
-               if r["hand"] == "dh3"]
-    ds = train_lib.build_dataset(records, source="mesh")
-    train_lib.save_dataset(ds, cache)
-    return ds
-
-
 def main(hand_mm: float, object_mm: float, max_contacts: int = 64) -> None:
     hand = fine_dh3(hand_mm)
     print(f"dh3 surface points: {len(hand.surface_xyz_link)} at {hand_mm:g} mm", file=sys.stderr)
@@ -65,8 +56,8 @@ def main(hand_mm: float, object_mm: float, max_contacts: int = 64) -> None:
     train_lib.extract_hoi = partial(extract_hoi, max_contacts=max_contacts)
     out = Path(f"/tmp/dh3_fine_hoi_{hand_mm:g}_{object_mm:g}_{max_contacts}")
     out.mkdir(parents=True, exist_ok=True)
-    train = dh3_dataset(ROOTS, out / "train.npz")
-    val = dh3_dataset(["data/scorer/v2/validation"], out / "validation.npz")
+    train = dh3_dataset(ROOTS, out / "train.npz", "mesh")
+    val = dh3_dataset(["data/scorer/v2/validation"], out / "validation.npz", "mesh")
     print(f"mean contacts per dh3 trial: train {train.counts.mean():.0f}", file=sys.stderr)
     torch.set_num_threads(1)
     card = train_lib.train_with_card(

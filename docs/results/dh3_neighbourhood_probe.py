@@ -86,10 +86,6 @@ def _majority_correct(labels: np.ndarray, recorded: np.ndarray) -> np.ndarray:
     return np.where(2 * held == r, 0.5, (2 * held > r) == (recorded > 0.5))
 
 
-def _majority_accuracy(labels: np.ndarray, recorded: np.ndarray) -> float:
-    return float(_majority_correct(labels, recorded).mean())
-
-
 def report(recorded: np.ndarray, stored: dict[str, list]) -> dict:
     runs = np.array([stored[s] for s in sorted(stored, key=int)])  # [R, N, 3]
     labels, translation_m, rotation_deg = runs[..., 0] > 0.5, runs[..., 1], runs[..., 2]
@@ -137,8 +133,9 @@ def report(recorded: np.ndarray, stored: dict[str, list]) -> dict:
         "ideal_accuracy_on_unsettled": float(ideal[flipped].mean()) if flipped.any()
         else None,
         # the ideal from the first r replays: a lower estimate that rises with r
-        "ideal_accuracy_by_replays": {str(r): _majority_accuracy(labels[:r], recorded)
-                                          for r in range(2, R + 1, 2)},
+        "ideal_accuracy_by_replays": {
+            str(r): float(_majority_correct(labels[:r], recorded).mean())
+            for r in range(2, R + 1, 2)},
         "served_accuracy_by_threshold": {f"{t:.2f}": float(np.mean(
             (beta > t) == (recorded > 0.5))) for t in np.arange(0.30, 0.71, 0.05)},
     }
