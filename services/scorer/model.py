@@ -54,12 +54,18 @@ class ModelConfig:
     # pooled. None = every contact is a key. Halves the attention's |X|^2 at 64 contacts
     # and 32 keys without thinning what the pooling sees (not in the paper).
     attention_keys: int | None = None
+    # Extra logits trained on the same trial's graded outcomes (`train.OUTCOME_THRESHOLDS`:
+    # stricter and looser bounds on how far the object moved, whether it came up at all).
+    # They only shape what the encoder learns; beta is the first logit (not in the paper).
+    outcome_heads: int = 0
 
     def __post_init__(self) -> None:
         if self.max_contacts < 1:
             raise ValueError(f"max_contacts must be at least 1, not {self.max_contacts}")
         if self.attention_keys is not None and self.attention_keys < 1:
             raise ValueError(f"attention_keys must be at least 1, not {self.attention_keys}")
+        if self.outcome_heads < 0:
+            raise ValueError(f"outcome_heads must be at least 0, not {self.outcome_heads}")
 
 
 def _kth_smallest(d: torch.Tensor, k: int) -> torch.Tensor:
@@ -154,7 +160,8 @@ class DecisionModel(nn.Module):
         self.psi = nn.Sequential(nn.Linear(3 * dim + 16, dim), nn.ReLU(), nn.Linear(dim, 3))
         head_in = dim + (16 + 3 if self.config.head_context else 0) + (
             6 if self.config.object_context else 0)
-        self.head = nn.Sequential(nn.Linear(head_in, dim), nn.ReLU(), nn.Linear(dim, 1))
+        self.head = nn.Sequential(nn.Linear(head_in, dim), nn.ReLU(),
+                                  nn.Linear(dim, 1 + self.config.outcome_heads))
 
     @property
     def n_features(self) -> int:
@@ -164,12 +171,14 @@ class DecisionModel(nn.Module):
     def forward(self, features: torch.Tensor, mask: torch.Tensor,
                 up_grasp: torch.Tensor | None = None,
                 object_grasp: torch.Tensor | None = None,
-                contact_count: torch.Tensor | None = None) -> torch.Tensor:
+                contact_count: torch.Tensor | None = None,
+                outcomes: bool = False) -> torch.Tensor:
         """features [B, M, 12] (xyz first, grasp frame), mask [B, M], up_grasp [B, 3] (world +z
         in the grasp frame; required when config.gravity), object_grasp [B, 6] (centroid and
         extent, m, grasp frame; required when config.object_context), contact_count [B] (|X|
         before the cut to M; required when config.uncapped_count) -> logits [B]
-        (beta = sigmoid)."""
+        (beta = sigmoid); with ``outcomes``, [B, 1 + config.outcome_heads]: beta's logit
+        first, then the graded outcomes'."""
         # Coordinates are a few cm while normals are unit: bring both to O(1) before any layer
         # (as a scale on the first layer's weights, which is the same product).
         scale = torch.ones(features.shape[-1], dtype=features.dtype, device=features.device)
@@ -225,12 +234,14 @@ class DecisionModel(nn.Module):
             z = torch.cat([z, card, up], dim=1)
         if obj is not None:
             z = torch.cat([z, obj], dim=1)
-        logits = self.head(z)[:, 0]
+        logits = self.head(z) if outcomes else self.head(z)[:, 0]
         # An empty HOI is no evidence that the hand touches the object at all: beta ~ 0. Left
         # to the head, a model with object context extrapolates from the centroid alone and
         # may call a hand 36 cm away stable. On validation this costs allegro / inspire
         # 1.1 / 1.6 points: some grasps hold on sides no camera saw (2 % of the trials).
-        return torch.where(mask.any(dim=1), logits, torch.full_like(logits, EMPTY_HOI_LOGIT))
+        touches = mask.any(dim=1)
+        return torch.where(touches[:, None] if outcomes else touches, logits,
+                           torch.full_like(logits, EMPTY_HOI_LOGIT))
 
 
 EMPTY_HOI_LOGIT = -20.0  # beta = 2e-9

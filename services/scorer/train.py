@@ -320,6 +320,27 @@ def occlude(features: torch.Tensor, mask: torch.Tensor, object_grasp: torch.Tens
             torch.where(cut[:, None], new_obj, object_grasp))
 
 
+# Graded outcomes of a trial beside its label (`ModelConfig.outcome_heads`): the object lifted
+# and moved less than (translation m, rotation deg) relative to the hand. The label is
+# (0.05, 30); the last bound only asks that the object came up at all. A trial near the
+# label's bounds and one far from them teach the same label but different outcomes.
+OUTCOME_THRESHOLDS = ((0.015, 8.0), (0.025, 15.0), (0.10, 60.0), (np.inf, np.inf))
+
+
+def outcome_labels(records: list[dict[str, Any]]) -> np.ndarray:
+    """float32 [N, len(OUTCOME_THRESHOLDS)]: 1 where a record's object lifted (the
+    perturbation/2 rise) and stayed within each bound, NaN where the record has no rise
+    (an older protocol): no target there."""
+    from sim_harness.trials import LIFT_M, MIN_RISE_FRACTION
+
+    t = np.array([r["translation_m"] for r in records], np.float64)[:, None]
+    rot = np.array([r["rotation_deg"] for r in records], np.float64)[:, None]
+    rise = np.array([r.get("rise_m", np.nan) for r in records], np.float64)[:, None]
+    bounds = np.array(OUTCOME_THRESHOLDS, np.float64)
+    held = (rise >= MIN_RISE_FRACTION * LIFT_M) & (t < bounds[:, 0]) & (rot < bounds[:, 1])
+    return np.where(np.isnan(rise), np.nan, held).astype(np.float32)
+
+
 LABEL_WEIGHTS = ("balanced", "natural")
 
 
@@ -348,15 +369,28 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
                 weight_decay: float = 0.05, seed: int = 0,
                 config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
                 contact_dropout: float = 0.0, mirror: bool = False,
-                occlusion: float = 0.0, label_weights: str = "balanced") -> DecisionModel:
+                occlusion: float = 0.0, label_weights: str = "balanced",
+                outcomes: np.ndarray | None = None,
+                outcome_weight: float = 0.5) -> DecisionModel:
     """``contact_dropout``: each training sample loses a random fraction (uniform in [0, this])
     of its contacts, as a partial or noisy object cloud would lose them. ``mirror``: each
     sample is reflected at random in the grasp frame's yz and/or xz plane (see `reflect`).
     ``occlusion``: the probability that a sample is cut by a random plane (see `occlude`).
-    ``label_weights``: see `loss_weights`."""
+    ``label_weights``: see `loss_weights`. ``outcomes`` [N, config.outcome_heads] (see
+    `outcome_labels`; NaN = no target): the extra heads' targets, their mean BCE added to the
+    label's with ``outcome_weight``."""
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     model = DecisionModel(config)
+    heads = model.config.outcome_heads
+    if heads and (outcomes is None or outcomes.shape != (len(ds), heads)):
+        raise ValueError(f"a model with {heads} outcome heads needs outcomes of shape "
+                         f"({len(ds)}, {heads}), not "
+                         f"{None if outcomes is None else outcomes.shape}")
+    if not heads and outcomes is not None:
+        raise ValueError("outcomes given for a model without outcome heads (outcome_heads=0)")
+    OUT = torch.from_numpy(np.nan_to_num(outcomes, nan=0.0)) if heads else None
+    OUT_KNOWN = torch.from_numpy(~np.isnan(outcomes)).float() if heads else None
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
     steps = epochs * max(1, -(-len(ds) // batch))
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
@@ -388,8 +422,14 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
             o = o + torch.randn(o.shape, generator=gen) * OBJECT_SIGMA_M
             # the uncapped count thins with the kept contacts, as a sparser cloud's would
             c = C[b] * m.sum(dim=1) / Mk[b].sum(dim=1).clamp(min=1)
-            logits = model(augment(x, m, gen, coord_sigma_m), m, u, o, c)
+            logits = model(augment(x, m, gen, coord_sigma_m), m, u, o, c, outcomes=bool(heads))
+            if heads:
+                logits, graded = logits[:, 0], logits[:, 1:]
             loss = F.binary_cross_entropy_with_logits(logits, Y[b], weight=W[b])
+            if heads:
+                known = OUT_KNOWN[b] * W[b][:, None]
+                loss = loss + outcome_weight * F.binary_cross_entropy_with_logits(
+                    graded, OUT[b], weight=known, reduction="sum") / known.sum().clamp(min=1e-9)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -515,21 +555,23 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                     provenance: dict[str, Any], coord_sigma_m: float = 0.005,
                     contact_dropout: float = 0.0, mirror: bool = False,
                     occlusion: float = 0.0, label_weights: str = "balanced",
-                    seed: int = 0) -> dict[str, Any]:
+                    seed: int = 0, outcomes: np.ndarray | None = None) -> dict[str, Any]:
     """Train on ``hands`` of ``ds``, save the weights and a model card beside them: data per
     hand, configuration, and accuracy per hand on the training fit and on each evaluation
     split (reported only: nothing is chosen on them here). ``seed``: initial weights,
-    batch order and augmentation draws."""
+    batch order and augmentation draws. ``outcomes``: per trial of ``ds``, the graded
+    outcomes a model with ``config.outcome_heads`` trains its extra heads on."""
     from dataclasses import asdict
 
     from services.scorer.model import save_model
 
-    train = ds.subset(np.isin(ds.hands, hands))
+    of_hands = np.isin(ds.hands, hands)
+    train = ds.subset(of_hands)
     t0 = time.monotonic()
     model = train_model(train, epochs=epochs, lr=lr, config=config,
                         coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout,
                         mirror=mirror, occlusion=occlusion, label_weights=label_weights,
-                        seed=seed)
+                        seed=seed, outcomes=None if outcomes is None else outcomes[of_hands])
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(model, out)
     scored = {"train_fit": train, **evals}
