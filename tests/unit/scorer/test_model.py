@@ -331,3 +331,54 @@ def test_closing_channels_are_taken_reflected_and_a_channel_mismatch_is_refused(
     sign = (ur / up_any)[:, :2]  # per sample: +-1 in x and y
     assert torch.allclose(xr[..., 12:14], x15[..., 12:14] * sign[:, None])
     assert torch.equal(xr[..., 14], x15[..., 14])
+
+
+def test_outcome_labels_grade_each_trial_against_every_bound() -> None:
+    from services.scorer.train import OUTCOME_THRESHOLDS, outcome_labels
+
+    records = [  # lifted, barely moved / lifted, moved 6 cm / left on the table / no rise
+        {"translation_m": 0.005, "rotation_deg": 3.0, "rise_m": 0.05},
+        {"translation_m": 0.06, "rotation_deg": 10.0, "rise_m": 0.05},
+        {"translation_m": 0.0, "rotation_deg": 0.0, "rise_m": 0.001},
+        {"translation_m": 0.0, "rotation_deg": 0.0},
+    ]
+    graded = outcome_labels(records)
+    assert graded.shape == (4, len(OUTCOME_THRESHOLDS))
+    assert graded[0].tolist() == [1, 1, 1, 1]
+    assert graded[1].tolist() == [0, 0, 1, 1]  # past 2.5 cm, within 10 cm
+    assert graded[2].tolist() == [0, 0, 0, 0]  # never came up
+    assert np.isnan(graded[3]).all()  # no target where the protocol recorded no rise
+
+
+def test_outcome_heads_learn_their_own_targets_and_beta_stays_the_first_logit(tmp_path) -> None:
+    rng = np.random.default_rng(5)
+    train, test = _synthetic(256, rng), _synthetic(128, rng)
+
+    for ds in (train, test):  # half the grasps sit 1 cm along +y: a target the label lacks
+        ds.features[::2, :, 1] += 0.01
+
+    def graded(ds: HoiDataset) -> np.ndarray:
+        return (ds.features[:, :, 1].mean(axis=1) > 0.005).astype(np.float32)[:, None]
+
+    config = ModelConfig(dim=16, outcome_heads=1)
+    with pytest.raises(ValueError, match="outcome heads needs outcomes"):
+        train_model(train, epochs=1, config=config)
+    with pytest.raises(ValueError, match="without outcome heads"):
+        train_model(train, epochs=1, outcomes=graded(train))
+    outcomes = graded(train)
+    outcomes[::7] = np.nan  # trials without a target are left out of that head's loss
+    model = train_model(train, epochs=30, batch=32, lr=3e-3, config=config, outcomes=outcomes,
+                        coord_sigma_m=0.0005, outcome_weight=5.0)  # a short toy run
+    x = torch.from_numpy(test.features)
+    m = torch.from_numpy(test.mask)
+    u = torch.from_numpy(test.up_grasp)
+    with torch.no_grad():
+        both = model(x, m, u, outcomes=True)
+        beta_logit = model(x, m, u)
+    assert both.shape == (128, 2) and torch.equal(both[:, 0], beta_logit)
+    from services.scorer.train import roc_auc
+
+    assert roc_auc(both[:, 1].numpy(), graded(test)[:, 0]) > 0.8
+    assert roc_auc(both[:, 0].numpy(), test.labels) > 0.9
+    save_model(model, tmp_path / "graded.pt")
+    assert load_model(tmp_path / "graded.pt").config.outcome_heads == 1
