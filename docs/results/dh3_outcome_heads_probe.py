@@ -56,7 +56,9 @@ def main(variant: str, seed: int = 0) -> None:
         lr=3e-3, evals={"validation": val}, provenance={}, coord_sigma_m=0.002,
         contact_dropout=0.3, label_weights="natural", seed=seed, outcomes=outcomes)
     result = {"variant": variant, "seed": seed, "outcome_heads": heads,
-              "thresholds": [list(t) for t in train_lib.OUTCOME_THRESHOLDS] if heads else [],
+              # (translation m, rotation deg); null: no bound (strict JSON has no Infinity)
+              "thresholds": [[None if b == float("inf") else b for b in t]
+                             for t in train_lib.OUTCOME_THRESHOLDS] if heads else [],
               "training_seconds": card["training_seconds"],
               **{name: rows["dh3"] for name, rows in card["eval"].items()}}
     print(json.dumps(result))
