@@ -92,23 +92,27 @@ def service_requests(root: Path, objects_per_hand: int = 6,
 
 
 def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
-               concurrency: int = 1, candidates_per_request: int = 512) -> dict[str, float]:
+               concurrency: int = 1, part_workers: int = 1,
+               candidates_per_request: int = 512) -> dict[str, float]:
     """HOI extraction + model over prepared requests, candidates per second: ``threads``
     torch/KD-tree threads per request, ``concurrency`` requests in flight (the service runs
-    each request in its own worker thread, so on N cores N requests proceed at once)."""
+    each request in its own worker thread, so on N cores N requests proceed at once),
+    ``part_workers`` the service's pool that splits a request over idle cores
+    (`scoring.PartScheduler`; 1 = every request whole)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from services.scorer.hoi import extract_hoi, grasp_frames, squeeze_target
+    from services.scorer.hoi import grasp_frames, squeeze_target
+    from services.scorer.scoring import PartScheduler, score_candidates
 
     closing = model.config.closing
+    scheduler = PartScheduler(part_workers)
 
     def score(job: tuple) -> np.ndarray:
         hand, T, q, types, width_m, pts, nrm, q_pre = job
-        hoi = extract_hoi(hand, T, q, grasp_frames(hand, types, width_m), pts, nrm,
-                          workers=threads, max_contacts=model.config.max_contacts,
-                          q_closing=squeeze_target(q, q_pre) if closing else None)
-        return predict(model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
-                       hoi.counts)
+        with scheduler.request() as parts:
+            return score_candidates(model, hand, T, q, grasp_frames(hand, types, width_m),
+                                    pts, nrm, squeeze_target(q, q_pre) if closing else None,
+                                    workers=threads, parts=parts, scheduler=scheduler)[0]
 
     torch.set_num_threads(threads)
     total = sum(len(j[1]) for j in jobs)
@@ -117,28 +121,36 @@ def throughput(model: torch.nn.Module, jobs: list[tuple], threads: int = 1,
         t0 = time.perf_counter()
         list(pool.map(score, jobs))
         seconds = time.perf_counter() - t0
+    scheduler.shutdown()
     torch.set_num_threads(1)
     return {"candidates": total, "seconds": seconds, "candidates_per_s": total / seconds,
             "torch_threads": threads, "concurrent_requests": concurrency,
-            "requests": len(jobs), "candidates_per_request": candidates_per_request}
+            "part_workers": part_workers, "requests": len(jobs),
+            "candidates_per_request": candidates_per_request}
 
 
-SPEED_SETTINGS = ((1, 1), (2, 1), (1, 2))  # (torch threads, requests in flight)
+# (torch threads, requests in flight, part workers). The service's pool has one worker per
+# core (2 here): the last two settings are the service as deployed, with one client and
+# with two; the first three are every request whole, as before the pool.
+SPEED_SETTINGS = ((1, 1, 1), (2, 1, 1), (1, 2, 1), (1, 1, 2), (1, 2, 2))
+SERVED_SETTING = (1, 2, 2)
 SPEED_REPEATS = 5  # timed passes per setting
 
 
 def throughput_runs(model: torch.nn.Module, jobs: list[tuple], repeats: int = SPEED_REPEATS,
-                    settings: tuple[tuple[int, int], ...] = SPEED_SETTINGS,
+                    settings: tuple[tuple[int, int, int], ...] = SPEED_SETTINGS,
                     ) -> list[dict[str, Any]]:
-    """`throughput` of every (threads, concurrency) setting, ``repeats`` passes each, the
-    settings taking turns so that a slow spell of the machine (a shared VM's speed drifts by
-    tens of percent within minutes) hits them alike. Per setting: its median pass (the upper
-    middle one for an even count), with every pass's rate in ``candidates_per_s_runs``."""
-    runs: dict[tuple[int, int], list[dict[str, Any]]] = {s: [] for s in settings}
+    """`throughput` of every (threads, concurrency, part workers) setting, ``repeats`` passes
+    each, the settings taking turns so that a slow spell of the machine (a shared VM's speed
+    drifts by tens of percent within minutes) hits them alike. Per setting: its median pass
+    (the upper middle one for an even count), with every pass's rate in
+    ``candidates_per_s_runs``."""
+    runs: dict[tuple[int, int, int], list[dict[str, Any]]] = {s: [] for s in settings}
     for _ in range(repeats):
-        for threads, concurrency in settings:
-            runs[(threads, concurrency)].append(
-                throughput(model, jobs, threads=threads, concurrency=concurrency))
+        for threads, concurrency, part_workers in settings:
+            runs[(threads, concurrency, part_workers)].append(
+                throughput(model, jobs, threads=threads, concurrency=concurrency,
+                           part_workers=part_workers))
     out = []
     for passes in runs.values():
         median = sorted(passes, key=lambda p: p["candidates_per_s"])[len(passes) // 2]
@@ -228,9 +240,11 @@ def run_scorer_bench(weights: Path, data_root: Path, roc_png: Path | None = None
     model = models[weights]
     speed = throughput_runs(model, jobs, repeats=speed_repeats)
     # The figure that counts is the service as deployed: one thread per request, as many
-    # requests in flight as there are cores (2 here).
-    served = speed[SPEED_SETTINGS.index((1, 2))]
-    return {"rows": rows, "candidates_per_s": served["candidates_per_s"], "speed": speed,
+    # requests in flight as there are cores (2 here), the part pool on.
+    served = speed[SPEED_SETTINGS.index(SERVED_SETTING)]
+    alone = speed[SPEED_SETTINGS.index((1, 1, SERVED_SETTING[2]))]
+    return {"rows": rows, "candidates_per_s": served["candidates_per_s"],
+            "candidates_per_s_one_client": alone["candidates_per_s"], "speed": speed,
             "models": {k: {h: str(p) for h, p in v.items()} for k, v in kinds.items()}}
 
 
@@ -254,9 +268,15 @@ def markdown(result: dict[str, Any], roc_png_name: str = "scorer.png") -> str:
              f"HOI + model on {sp[0]['requests']} service-like requests (up to "
              f"{sp[0]['candidates_per_request']} mapper candidates on a held-out object, "
              f"{sp[0]['candidates']} in all): **{result['candidates_per_s']:,.0f} candidates/s** "
-             "as served (one thread per request, 2 requests in flight on the 2 cores); "
+             "as served (one thread per request, 2 requests in flight on the 2 cores, a lone "
+             "request split over idle cores)"
+             + (f", **{result['candidates_per_s_one_client']:,.0f}/s** as served to one client "
+                "(1 request in flight)" if "candidates_per_s_one_client" in result else "")
+             + "; "
              + "; ".join(f"{s['candidates_per_s']:,.0f}/s with {s['torch_threads']} thread(s) "
                          f"x {s['concurrent_requests']} request(s) in flight"
+                         + (f", pool of {s['part_workers']}" if s.get("part_workers", 1) > 1
+                            else ", each whole")
                          + _spread(s) for s in sp)
              + ". Each figure is the median of its timed passes (their range in parentheses); the "
              "settings take turns, pass by pass.", "",

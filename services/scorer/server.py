@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -93,6 +94,7 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         self.model = None
         self.model_version = ""
         self.threads = 1
+        self.parts = None  # PartScheduler, made with the model
         # The committed joint model by default; ADAVLG_SCORER_WEIGHTS=none serves no model
         # (Score then answers UNIMPLEMENTED and the gateway ranks without it).
         from services.scorer.model import SERVED_WEIGHTS
@@ -108,10 +110,14 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         import torch
 
         from services.scorer.model import load_model
+        from services.scorer.scoring import PartScheduler
 
         self.threads = env_int("ADAVLG_TORCH_THREADS", 1)
         torch.set_num_threads(self.threads)
         self.model = load_model(self.weights)
+        # a lone request is split over the cores its neighbours leave idle (scoring.py)
+        self.parts = PartScheduler(env_int("ADAVLG_SCORER_WORKERS",
+                                           len(os.sched_getaffinity(0))))
         card = self.weights.with_suffix(".json")
         meta = json.loads(card.read_text()) if card.is_file() else {}
         self.model_version = f"{self.weights.name}@{meta.get('commit', 'unknown')[:12]}"
@@ -142,8 +148,8 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
 
     def _score(self, request: pb.ScoreRequest) -> pb.ScoreResponse:
         from services.hands.registry import list_hands, load_hand
-        from services.scorer.hoi import extract_hoi, grasp_frames, squeeze_target
-        from services.scorer.train import predict
+        from services.scorer.hoi import grasp_frames, squeeze_target
+        from services.scorer.scoring import score_candidates
 
         try:
             hand = load_hand(request.hand)
@@ -184,14 +190,14 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
             raise InvalidArgumentError.single(
                 f"candidates[{k}].grasp_type",
                 f"{problem}; known: {', '.join(hand.grasp_type_names)}") from exc
-        hoi = extract_hoi(hand, T, q, frames, pts, nrm, workers=self.threads,
-                          max_contacts=self.model.config.max_contacts,
-                          q_closing=None if q_pre is None else squeeze_target(q, q_pre))
-        beta = predict(self.model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
-                       hoi.counts)
+        with self.parts.request() as parts:
+            beta, counts = score_candidates(
+                self.model, hand, T, q, frames, pts, nrm,
+                q_closing=None if q_pre is None else squeeze_target(q, q_pre),
+                workers=self.threads, parts=parts, scheduler=self.parts)
         return pb.ScoreResponse(request_id=current_request_id(),
                                 stability=to_ndarray(beta.astype(np.float32)),
-                                contact_counts=to_ndarray(hoi.counts.astype(np.int32)),
+                                contact_counts=to_ndarray(counts.astype(np.int32)),
                                 model_version=self.model_version)
 
     async def Score(self, request: pb.ScoreRequest,
