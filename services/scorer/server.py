@@ -116,8 +116,11 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         torch.set_num_threads(self.threads)
         self.model = load_model(self.weights)
         # a lone request is split over the cores its neighbours leave idle (scoring.py)
-        self.parts = PartScheduler(env_int("ADAVLG_SCORER_WORKERS",
-                                           len(os.sched_getaffinity(0))))
+        workers = env_int("ADAVLG_SCORER_WORKERS", len(os.sched_getaffinity(0)))
+        if workers < 1:
+            raise ValueError(f"ADAVLG_SCORER_WORKERS={workers}: must be at least 1 (1 scores "
+                             "every request whole)")
+        self.parts = PartScheduler(workers)
         card = self.weights.with_suffix(".json")
         meta = json.loads(card.read_text()) if card.is_file() else {}
         self.model_version = f"{self.weights.name}@{meta.get('commit', 'unknown')[:12]}"

@@ -150,3 +150,16 @@ def test_candidates_decode_in_any_joint_order_and_a_short_one_is_named() -> None
     with pytest.raises(InvalidArgumentError) as err:
         candidate_joints("allegro", hand.joint_names, cands[:3], preshape=True)
     assert err.value.violations[0].field == "candidates[2].preshape_joint_positions"
+
+
+def test_the_part_pool_follows_its_setting_and_refuses_zero(monkeypatch: pytest.MonkeyPatch,
+                                                           ) -> None:
+    monkeypatch.delenv("ADAVLG_SCORER_WEIGHTS", raising=False)
+    monkeypatch.setenv("ADAVLG_SCORER_WORKERS", "3")
+    servicer = ScorerServicer()
+    asyncio.run(servicer.load())
+    assert servicer.parts.workers == 3
+    servicer.parts.shutdown()
+    monkeypatch.setenv("ADAVLG_SCORER_WORKERS", "0")
+    with pytest.raises(ValueError, match="ADAVLG_SCORER_WORKERS=0"):
+        asyncio.run(ScorerServicer().load())
