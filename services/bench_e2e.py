@@ -80,12 +80,13 @@ def run_e2e_bench(out: Path, repeats: int = 20, hand: str = "allegro") -> int:
                              frames[0].camera.intrinsics.height],
               "rows": rows, "cluttered_5_views_throughput_rps_4_clients": throughput}
     out.write_text(json.dumps(result, indent=2) + "\n")
-    lines = ["| mode | views | p50 ms | p95 ms | perception ms | mapper ms |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| mode | views | p50 ms | p95 ms | perception ms | mapper ms | scorer ms |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['mode']} | {r['views']} | {r['p50_ms']:.0f} | {r['p95_ms']:.0f} | "
                      f"{r['stage_ms'].get('perception', 0):.0f} | "
-                     f"{r['stage_ms'].get('mapper', 0):.0f} |")
+                     f"{r['stage_ms'].get('mapper', 0):.0f} | "
+                     f"{r['stage_ms'].get('scorer', 0):.0f} |")
     lines.append(f"\nThroughput, cluttered 5 views, 4 concurrent clients: {throughput:.2f} req/s")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
