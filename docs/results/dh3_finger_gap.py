@@ -14,8 +14,9 @@ from pykdtree.kdtree import KDTree
 
 import services.scorer.train as train_lib
 from services.hands.registry import load_hand
-from services.scorer.hoi import DELTA_D_M, extract_hoi, grasp_frames, squeeze_target
+from services.scorer.hoi import DELTA_D_M, grasp_frames, squeeze_target
 from services.scorer.model import load_model
+from services.scorer.scoring import score_candidates
 
 ROOT = Path("data/scorer/v2/validation")
 WEIGHTS = Path("data/scorer/models/decision_model.pt")
@@ -48,9 +49,7 @@ def main() -> None:
         gap_squeeze.append(finger_gaps(hand, T, q_sq, tree, finger_of_point))
         frames = grasp_frames(hand, [recs[i]["grasp_type"] for i in idx],
                               np.array([recs[i]["width_m"] for i in idx]))
-        hoi = extract_hoi(hand, T, q, frames, pts, nrm)
-        beta.append(train_lib.predict(model, hoi.channels(), hoi.mask, hoi.up_grasp,
-                                      hoi.object_grasp, hoi.counts))
+        beta.append(score_candidates(model, hand, T, q, frames, pts, nrm)[0])
         labels.extend(recs[i]["label"] for i in idx)
     full, squeeze = np.concatenate(gap_full), np.concatenate(gap_squeeze)
     right = (np.concatenate(beta) > 0.5) == (np.array(labels) > 0.5)

@@ -131,8 +131,8 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         does not pay for imports, the hand's tables and surface patches, or torch's first
         call (the demo's first requests took 0.4-1.3 s in the scorer without this)."""
         from services.hands.registry import list_hands, load_hand
-        from services.scorer.hoi import extract_hoi, grasp_frames
-        from services.scorer.train import predict
+        from services.scorer.hoi import grasp_frames
+        from services.scorer.scoring import score_candidates
 
         cloud = np.random.default_rng(0).normal(scale=0.03, size=(256, 3))
         normals = cloud / np.linalg.norm(cloud, axis=1, keepdims=True)
@@ -141,11 +141,8 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                 hand = load_hand(name)
                 frames = grasp_frames(hand, hand.grasp_type_names[:1], np.array([0.05]))
                 q = np.zeros((1, len(hand.joint_names)))
-                hoi = extract_hoi(hand, np.eye(4)[None], q, frames, cloud, normals,
-                                  max_contacts=self.model.config.max_contacts,
-                                  q_closing=q if self.model.config.closing else None)
-                predict(self.model, hoi.channels(), hoi.mask, hoi.up_grasp, hoi.object_grasp,
-                        hoi.counts)
+                score_candidates(self.model, hand, np.eye(4)[None], q, frames, cloud, normals,
+                                 q_closing=q if self.model.config.closing else None)
             except Exception as exc:  # a broken user hand must not keep the service down
                 _log.warning("scorer warm-up failed", hand=name, error=str(exc))
 
