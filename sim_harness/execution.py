@@ -17,6 +17,8 @@ spec from ``GET /v1/hands/{name}``.
 
 from __future__ import annotations
 
+import hashlib
+import os
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,12 +54,32 @@ class HandAsset:
         return cls(hand["name"], hand["urdf"], couplings)
 
     def urdf_path(self) -> Path:
-        # PyBullet loads URDFs from files only.
+        """A file holding ``urdf_text`` (PyBullet loads URDFs from files only), named by its
+        content in one shared directory: every trial, process and run loading the same hand
+        reuses one file instead of leaving a directory behind each time."""
         if self._urdf_path is None or not self._urdf_path.exists():
-            d = Path(tempfile.mkdtemp(prefix=f"adavlg-hand-{self.name}-"))
-            self._urdf_path = d / f"{self.name}.urdf"
-            self._urdf_path.write_text(self.urdf_text)
+            self._urdf_path = urdf_file(self.name, self.urdf_text)
         return self._urdf_path
+
+
+# Hand URDFs the harness has written, one file per (name, content).
+URDF_CACHE_DIR = Path(tempfile.gettempdir()) / "adavlg-hand-urdfs"
+
+
+def urdf_file(name: str, urdf_text: str, directory: Path | None = None) -> Path:
+    """``directory / <name>-<sha256 of the text>.urdf``, written once; concurrent writers
+    each write a private file and rename it into place, so a reader never sees half a file."""
+    directory = URDF_CACHE_DIR if directory is None else directory
+    data = urdf_text.encode()
+    path = directory / f"{name}-{hashlib.sha256(data).hexdigest()[:16]}.urdf"
+    if not path.is_file():
+        directory.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".urdf", dir=directory)
+        with os.fdopen(fd, "wb") as out:
+            out.write(data)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a shared cache must stay readable
+        os.replace(tmp, path)
+    return path
 
 
 @dataclass

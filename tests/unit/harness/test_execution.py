@@ -4,6 +4,7 @@ hand; the same grasp in the air has no contact; a grasp through the table collid
 from __future__ import annotations
 
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -18,6 +19,7 @@ from sim_harness.execution import (
     HandAsset,
     LoadedHand,
     execute_grasp,
+    urdf_file,
 )
 
 # A pad-opposition type per hand that suits a top-down grasp of a 5 cm box.
@@ -136,3 +138,19 @@ def test_coupling_source_keeps_each_dh3_finger_rigid_only_when_asked(
     assert independent["f2_tip_joint"] == ("f2_joint", -1.0, False)
     with pytest.raises(ValueError, match="coupling_source"):
         ExecutionOptions(coupling_source="nearest")  # type: ignore[arg-type]
+
+
+def test_hand_urdf_files_are_shared_by_content(tmp_path: Path) -> None:
+    """Loading a hand again (every trial, every run) reuses one file instead of leaving a new
+    temporary directory behind; a changed URDF gets its own file, and nothing half-written
+    is ever left in the cache."""
+    text = load_hand("dh3").urdf_text
+    first = urdf_file("dh3", text, tmp_path)
+    again = urdf_file("dh3", text, tmp_path)
+    changed = urdf_file("dh3", text.replace("<robot", "<!-- edited -->\n<robot", 1), tmp_path)
+    assert first == again and first.read_text() == text
+    assert changed != first and "edited" in changed.read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([first.name, changed.name])
+    asset = HandAsset("dh3", text, [])
+    assert asset.urdf_path().read_text() == text
+    assert HandAsset("dh3", text, []).urdf_path() == asset.urdf_path()
