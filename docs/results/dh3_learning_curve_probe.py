@@ -6,7 +6,9 @@ contacts dropped, AdamW lr 3e-3, cosine) on a random ``FRACTION`` of dh3's train
 epochs scaled by 1 / FRACTION so every run takes the same number of gradient steps as the
 full run's 40 epochs. Validation only. From the repository root:
 ``python docs/results/dh3_learning_curve_probe.py FRACTION [SEED]`` (e.g. ``0.25``, ``0.5``);
-results are added to ``dh3_learning_curve_probe.json``.
+results are added to ``dh3_learning_curve_probe.json``. ``... plot`` draws them with the
+full-data runs of section 14 (``dh3_outcome_heads_probe.json``) and the line through them
+into ``dh3_learning_curve_probe.png``.
 """
 
 from __future__ import annotations
@@ -66,5 +68,41 @@ def main(fraction: float, seed: int = 0) -> None:
     path.write_text(json.dumps(stored, indent=1) + "\n")
 
 
+def plot() -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    here = Path(__file__)
+    runs = json.loads(here.with_suffix(".json").read_text()).values()
+    full = [r for k, r in json.loads((here.parent / "dh3_outcome_heads_probe.json").read_text())
+            .items() if k.startswith("plain")]
+    objects = np.array([r["objects"] for r in runs] + [1066] * len(full), float)
+    accuracy = 100 * np.array([r["validation"]["accuracy"] for r in [*runs, *full]])
+    x = np.log2(objects)
+    mean_x = np.unique(x)
+    mean_y = np.array([accuracy[x == v].mean() for v in mean_x])
+    slope, intercept = np.polyfit(mean_x, mean_y, 1)
+    line_x = np.linspace(mean_x[0], np.log2(4 * 1066), 50)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.scatter(2 ** x, accuracy, label="runs (seed 0; full data: seeds 0 and 1)", zorder=3)
+    ax.plot(2 ** line_x, intercept + slope * line_x, "--",
+            label=f"line through the means: {slope:+.1f} points per doubling")
+    ax.axhline(88, color="grey", lw=0.8, ls=":", label="88 % (the rule)")
+    ax.axhline(89.9, color="red", lw=0.8, ls=":", label="3 mm ideal (section 8)")
+    ax.set_xscale("log", base=2)
+    ax.set_xlabel("dh3 training objects")
+    ax.set_ylabel("dh3 validation accuracy (%)")
+    ax.set_title("dh3-only model (section 13 recipe): accuracy against data")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(here.with_suffix(".png"), dpi=120)
+    at = [intercept + slope * np.log2(n * 1066) for n in (2, 4)]
+    print(f"{slope:.2f} points per doubling; at 2x / 4x the objects: {at[0]:.1f} / {at[1]:.1f} %")
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["plot"]:
+        plot()
+        raise SystemExit
     main(*(float(a) if i == 0 else int(a) for i, a in enumerate(sys.argv[1:3])))
