@@ -15,6 +15,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import torch
 
 import services.scorer.train as train_lib
@@ -35,6 +36,25 @@ def dh3_dataset(roots: list[str], cache: Path, source: str = train_lib.OBJECT_CL
     ds = train_lib.build_dataset(records, source=source, closing=closing)
     train_lib.save_dataset(ds, cache)
     return ds
+
+
+def ordered_records(records: list[dict], labels: np.ndarray, cache: Path) -> list[dict]:
+    """``records`` in the order `build_dataset` lays out their trials (group by group), checked
+    against the labels of the dataset cached in ``cache`` (SystemExit naming it if stale)."""
+    ordered = [records[i] for idx in train_lib.record_groups(records).values() for i in idx]
+    if not np.array_equal(np.array([r["label"] for r in ordered], np.float32), labels):
+        raise SystemExit(f"the cached dataset's trials are not these records: delete {cache} "
+                         "and run again")
+    return ordered
+
+
+def store_result(script: str, key: str, result: dict) -> None:
+    """Print ``result`` and keep it under ``key`` in the probe's JSON beside ``script``."""
+    print(json.dumps(result))
+    path = Path(script).with_suffix(".json")
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    stored[key] = result
+    path.write_text(json.dumps(stored, indent=1) + "\n")
 
 
 def main(variant: str, coord_sigma_m: float = 0.002, contact_dropout: float = 0.3) -> None:

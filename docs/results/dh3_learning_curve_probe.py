@@ -24,7 +24,12 @@ import services.scorer.train as train_lib
 from services.scorer.model import ModelConfig
 
 sys.path.insert(0, str(Path(__file__).parent))
-from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset  # section 1's loader
+from dh3_ceiling_mesh_probe import (  # section 1's loader
+    ROOTS,
+    dh3_dataset,
+    ordered_records,
+    store_result,
+)
 from dh3_outcome_heads_probe import CACHE  # section 13's rendered cache
 
 FULL_EPOCHS = 40
@@ -35,9 +40,7 @@ def trial_objects(roots: list[str], labels: np.ndarray) -> np.ndarray:
     the trials (`build_dataset`: group by group), checked against that dataset's labels."""
     records = [r for root in roots for r in train_lib.load_records(Path(root))
                if r["hand"] == "dh3"]
-    ordered = [records[i] for idx in train_lib.record_groups(records).values() for i in idx]
-    if not np.array_equal(np.array([r["label"] for r in ordered], np.float32), labels):
-        raise SystemExit(f"the cached dataset's trials are not these records: delete {CACHE}")
+    ordered = ordered_records(records, labels, CACHE)
     return np.array([f"{r['object_kind']}/{r['object_seed']}" for r in ordered])
 
 
@@ -61,11 +64,7 @@ def main(fraction: float, seed: int = 0) -> None:
               "of_objects": len(names), "trials": len(part), "epochs": epochs,
               "training_seconds": card["training_seconds"],
               **{name: rows["dh3"] for name, rows in card["eval"].items()}}
-    print(json.dumps(result))
-    path = Path(__file__).with_suffix(".json")
-    stored = json.loads(path.read_text()) if path.exists() else {}
-    stored[f"fraction {fraction:g}, seed {seed}"] = result
-    path.write_text(json.dumps(stored, indent=1) + "\n")
+    store_result(__file__, f"fraction {fraction:g}, seed {seed}", result)
 
 
 def plot() -> None:

@@ -13,7 +13,6 @@ repository root: ``python docs/results/dh3_memorization_probe.py DIM LAYERS EPOC
 
 from __future__ import annotations
 
-import json
 import sys
 from functools import partial
 from pathlib import Path
@@ -24,7 +23,7 @@ import services.scorer.train as train_lib
 from services.scorer.model import ModelConfig
 
 sys.path.insert(0, str(Path(__file__).parent))
-from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset  # section 1's loader
+from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset, store_result  # section 1's loader
 
 
 def main(dim: int, layers: int, epochs: int) -> None:
@@ -44,11 +43,7 @@ def main(dim: int, layers: int, epochs: int) -> None:
     result = {"dim": dim, "layers": layers, "epochs": epochs,
               "training_seconds": card.get("training_seconds"),
               **{name: rows["dh3"] for name, rows in card["eval"].items()}}
-    print(json.dumps(result))
-    path = Path(__file__).with_suffix(".json")
-    stored = json.loads(path.read_text()) if path.exists() else {}
-    stored[f"dim {dim}, {layers} layers, {epochs} epochs"] = result
-    path.write_text(json.dumps(stored, indent=1) + "\n")
+    store_result(__file__, f"dim {dim}, {layers} layers, {epochs} epochs", result)
 
 
 if __name__ == "__main__":

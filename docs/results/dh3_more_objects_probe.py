@@ -18,7 +18,7 @@ import services.scorer.train as train_lib
 from services.scorer.model import ModelConfig
 
 sys.path.insert(0, str(Path(__file__).parent))
-from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset  # section 1's loader
+from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset, store_result  # section 1's loader
 from dh3_outcome_heads_probe import CACHE  # section 13's rendered cache
 
 NEW_ROOT = Path("data/scorer/v2/train_dh3_seed4")
@@ -53,11 +53,7 @@ def main(shards: int, seed: int = 0) -> None:
     result = {"new_shards": shards, "seed": seed, "trials": len(train),
               "new_trials": len(new), "training_seconds": card["training_seconds"],
               **{name: rows["dh3"] for name, rows in card["eval"].items()}}
-    print(json.dumps(result))
-    path = Path(__file__).with_suffix(".json")
-    stored = json.loads(path.read_text()) if path.exists() else {}
-    stored[f"{shards} new shards, seed {seed}"] = result
-    path.write_text(json.dumps(stored, indent=1) + "\n")
+    store_result(__file__, f"{shards} new shards, seed {seed}", result)
 
 
 if __name__ == "__main__":

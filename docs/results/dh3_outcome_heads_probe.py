@@ -12,7 +12,6 @@ core; the two can run side by side). Results go to ``dh3_outcome_heads_probe.jso
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -23,7 +22,12 @@ import services.scorer.train as train_lib
 from services.scorer.model import ModelConfig
 
 sys.path.insert(0, str(Path(__file__).parent))
-from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset  # section 1's loader
+from dh3_ceiling_mesh_probe import (  # section 1's loader
+    ROOTS,
+    dh3_dataset,
+    ordered_records,
+    store_result,
+)
 
 CACHE = Path("/tmp/dh3_probe_rendered")  # section 1's rendered cache
 
@@ -33,12 +37,7 @@ def dataset_outcomes(roots: list[str], labels: np.ndarray) -> np.ndarray:
     (`build_dataset`: group by group), checked against that dataset's labels."""
     records = [r for root in roots for r in train_lib.load_records(Path(root))
                if r["hand"] == "dh3"]
-    order = [i for idx in train_lib.record_groups(records).values() for i in idx]
-    ordered = [records[i] for i in order]
-    if not np.array_equal(np.array([r["label"] for r in ordered], np.float32), labels):
-        raise SystemExit("the cached dataset's trials are not these records: delete "
-                         f"{CACHE} and run again")
-    return train_lib.outcome_labels(ordered)
+    return train_lib.outcome_labels(ordered_records(records, labels, CACHE))
 
 
 def main(variant: str, seed: int = 0) -> None:
@@ -61,11 +60,7 @@ def main(variant: str, seed: int = 0) -> None:
                              for t in train_lib.OUTCOME_THRESHOLDS] if heads else [],
               "training_seconds": card["training_seconds"],
               **{name: rows["dh3"] for name, rows in card["eval"].items()}}
-    print(json.dumps(result))
-    path = Path(__file__).with_suffix(".json")
-    stored = json.loads(path.read_text()) if path.exists() else {}
-    stored[f"{variant}, seed {seed}"] = result
-    path.write_text(json.dumps(stored, indent=1) + "\n")
+    store_result(__file__, f"{variant}, seed {seed}", result)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ to ``loho_dh3_learning_curve_probe.json``.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -21,6 +20,9 @@ import torch
 
 import services.scorer.train as train_lib
 from services.scorer.model import ModelConfig
+
+sys.path.insert(0, str(Path(__file__).parent))
+from dh3_ceiling_mesh_probe import ordered_records, store_result  # the probes' shared helpers
 
 TRAIN_ROOT = Path("data/scorer/v2/train")
 HANDS = ["allegro", "inspire", "parallel"]
@@ -31,9 +33,7 @@ def trial_objects(root: Path, labels: np.ndarray) -> np.ndarray:
     """str [N]: each trial's object (kind and seed) in `cached_dataset`'s order (group by
     group), checked against that dataset's labels."""
     records = train_lib.load_records(root)
-    ordered = [records[i] for idx in train_lib.record_groups(records).values() for i in idx]
-    if not np.array_equal(np.array([r["label"] for r in ordered], np.float32), labels):
-        raise SystemExit(f"the cached dataset is not {root}'s records: delete {root}/hoi.npz")
+    ordered = ordered_records(records, labels, root / "hoi.npz")
     return np.array([f"{r['object_kind']}/{r['object_seed']}" for r in ordered])
 
 
@@ -61,11 +61,7 @@ def main(fraction: float, seed: int = 0) -> None:
               "training_seconds": card["training_seconds"],
               "validation_dh3": card["eval"]["validation_dh3"]["dh3"],
               "train_fit": card["eval"]["train_fit"]}
-    print(json.dumps(result))
-    path = Path(__file__).with_suffix(".json")
-    stored = json.loads(path.read_text()) if path.exists() else {}
-    stored[f"fraction {fraction:g}, seed {seed}"] = result
-    path.write_text(json.dumps(stored, indent=1) + "\n")
+    store_result(__file__, f"fraction {fraction:g}, seed {seed}", result)
 
 
 if __name__ == "__main__":
