@@ -87,6 +87,13 @@ def plot() -> None:
     ax.scatter(2 ** x, accuracy, label="runs (seed 0; full data: seeds 0 and 1)", zorder=3)
     ax.plot(2 ** line_x, intercept + slope * line_x, "--",
             label=f"line through the means: {slope:+.1f} points per doubling")
+    more = json.loads((here.parent / "dh3_more_objects_probe.json").read_text())
+    checkpoint = more.get("1066 new shards, seed 0")
+    if checkpoint:  # section 17: 1,066 + 711 distinct objects (see its "kinds" mode)
+        objects_1 = 1066 + more["by object kind"]["objects"]["not_in_old"]
+        ax.scatter([objects_1], [100 * checkpoint["validation"]["accuracy"]], marker="s",
+                   color="C2", zorder=3, label="section 17, checkpoint 1 (new trials)")
+        print(f"line at {objects_1} objects: {intercept + slope * np.log2(objects_1):.1f} %")
     ax.axhline(88, color="grey", lw=0.8, ls=":", label="88 % (the rule)")
     ax.axhline(89.9, color="red", lw=0.8, ls=":", label="3 mm ideal (section 8)")
     ax.set_xscale("log", base=2)

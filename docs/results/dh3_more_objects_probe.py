@@ -3,7 +3,8 @@ section 1's dh3 trials plus the first ``SHARDS`` shards (one new training-split 
 of ``data/scorer/v2/train_dh3_seed4``. Checkpoint 1 takes 1,066 of them (twice the objects).
 Validation only. From the repository root:
 ``python docs/results/dh3_more_objects_probe.py SHARDS [SEED]``; results are added to
-``dh3_more_objects_probe.json``.
+``dh3_more_objects_probe.json``. ``... kinds`` splits dh3 validation accuracy into random_urdf
+and procedural objects, for section 14's two runs on 1,066 objects and checkpoint 1's run.
 """
 
 from __future__ import annotations
@@ -12,13 +13,19 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import torch
 
 import services.scorer.train as train_lib
-from services.scorer.model import ModelConfig
+from services.scorer.model import ModelConfig, load_model
 
 sys.path.insert(0, str(Path(__file__).parent))
-from dh3_ceiling_mesh_probe import ROOTS, dh3_dataset, store_result  # section 1's loader
+from dh3_ceiling_mesh_probe import (  # section 1's loader
+    ROOTS,
+    dh3_dataset,
+    ordered_records,
+    store_result,
+)
 from dh3_outcome_heads_probe import CACHE  # section 13's rendered cache
 
 NEW_ROOT = Path("data/scorer/v2/train_dh3_seed4")
@@ -56,5 +63,43 @@ def main(shards: int, seed: int = 0) -> None:
     store_result(__file__, f"{shards} new shards, seed {seed}", result)
 
 
+def distinct_objects(shards: int) -> dict[str, int]:
+    """How many distinct (kind, seed) objects the first ``shards`` new shards hold, and how
+    many of them section 1's roots do not."""
+    def objects(records: list[dict]) -> set[tuple[str, int]]:
+        return {(r["object_kind"], r["object_seed"]) for r in records if r["hand"] == "dh3"}
+    paths = sorted((NEW_ROOT / "dh3").glob("shard_*.jsonl"))[:shards]
+    new = objects([json.loads(line) for p in paths for line in p.read_text().splitlines()
+                   if line.strip()])
+    old = objects([r for root in ROOTS for r in train_lib.load_records(Path(root))])
+    return {"old": len(old), "new_shards": shards, "distinct": len(new),
+            "not_in_old": len(new - old), "random_urdf_not_in_old":
+            sum(k == "random_urdf" for k, _ in new - old)}
+
+
+def kinds() -> None:
+    """dh3 validation accuracy on random_urdf and on procedural objects, per run."""
+    root = Path("data/scorer/v2/validation")
+    val = dh3_dataset([str(root)], CACHE / "validation.npz", "rendered")
+    records = ordered_records([r for r in train_lib.load_records(root) if r["hand"] == "dh3"],
+                              val.labels, CACHE / "validation.npz")
+    urdf = np.array([r["object_kind"] == "random_urdf" for r in records])
+    runs = {"1,066 objects, seed 0": "/tmp/dh3_outcome_heads/plain_seed0.pt",
+            "1,066 objects, seed 1": "/tmp/dh3_outcome_heads/plain_seed1.pt",
+            "+1,066 new shards, seed 0": "/tmp/dh3_more_objects/shards1066_seed0.pt"}
+    result: dict = {"objects": distinct_objects(1066)}
+    for name, weights in runs.items():
+        model = load_model(Path(weights))
+        beta = train_lib.predict(model, val.features, val.mask, val.up_grasp, val.object_grasp,
+                                 val.counts)
+        right = (beta > 0.5) == (val.labels > 0.5)
+        result[name] = {kind: {"trials": int(sel.sum()), "accuracy": float(right[sel].mean())}
+                        for kind, sel in (("random_urdf", urdf), ("procedural", ~urdf))}
+    store_result(__file__, "by object kind", result)
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["kinds"]:
+        kinds()
+        raise SystemExit
     main(*(int(a) for a in sys.argv[1:3]))
