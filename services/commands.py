@@ -221,13 +221,24 @@ def cmd_scorer(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("ray") is None:
         raise SystemExit("adavlg scorer gen-data runs on Ray: pip install -e '.[datagen]'")
-    from services.scorer.datagen import gen_data
+    from services.scorer.datagen import check_objects, gen_data, parse_objects
 
     hands = args.hands.split(",")
     out = Path(args.out or f"{TRIALS_ROOT}/{args.split}")
-    stats = gen_data(out, hands, args.trials, args.per_shard, args.workers,
+    objects = None
+    if args.objects is not None:
+        if args.trials is not None or args.scenes != "single":
+            raise SystemExit("--objects: one single-object shard of --per-shard trials per "
+                             "object; drop --trials and --scenes")
+        try:  # SplitError is a ValueError
+            objects = parse_objects(args.objects)
+            check_objects(objects, args.split)
+        except ValueError as e:
+            raise SystemExit(f"adavlg scorer gen-data --objects: {e}") from e
+    stats = gen_data(out, hands, args.trials or 1000, args.per_shard, args.workers,
                      args.address, args.seed, split=args.split,
-                     candidates_from=args.candidates_from, scenes=args.scenes)
+                     candidates_from=args.candidates_from, scenes=args.scenes,
+                     objects=objects)
     print(json.dumps({"hands": hands, **stats}, indent=2))
     return 0
 
@@ -414,7 +425,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("scorer", help="decision-model data (and, as it lands, training)")
     ss = p.add_subparsers(dest="scorer_command", required=True)
     g = ss.add_parser("gen-data", help="trial-and-error data on training objects, on Ray")
-    g.add_argument("--trials", type=int, default=1000, help="trials per hand")
+    g.add_argument("--trials", type=int, default=None, help="trials per hand (default 1000)")
+    g.add_argument("--objects", default=None,
+                   help="one shard per listed object instead of objects drawn at random: "
+                        "kind:seed or kind:first-last (inclusive), comma-separated, or "
+                        "@file with such entries; each must belong to --split")
     g.add_argument("--per-shard", type=int, default=40, help="trials per shard (one object)")
     g.add_argument("--candidates-from", choices=("rendered", "mesh"), default="rendered",
                    help="plan the candidates on what the camera rig sees of the object (as "

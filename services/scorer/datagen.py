@@ -11,6 +11,7 @@ cluster with ``--address``.
 
 from __future__ import annotations
 
+import collections
 import json
 import sys
 import time
@@ -206,9 +207,51 @@ SCENE_KINDS = ("single", "clutter")
 CLUTTER_TRIAL_LEVELS = ("dense", "random", "loose")
 
 
+def parse_objects(text: str) -> list[tuple[str, int]]:
+    """The objects of a ``--objects`` value: entries ``kind:seed`` or ``kind:first-last``
+    (inclusive), separated by commas or whitespace; ``@path`` reads them from a file (where
+    ``#`` starts a comment). Order is kept (shard s takes entry s) and repeats are refused,
+    since each object is one shard."""
+    from sim_harness.objects import KINDS
+
+    if text.startswith("@"):
+        path = Path(text[1:])
+        if not path.is_file():
+            raise ValueError(f"objects: no file {path}")
+        text = "\n".join(line.partition("#")[0] for line in path.read_text().splitlines())
+    objects: list[tuple[str, int]] = []
+    for entry in text.replace(",", " ").split():
+        kind, sep, seeds = entry.partition(":")
+        first, dash, last = seeds.partition("-")
+        if not sep or not first.isdigit() or (dash and not last.isdigit()):
+            raise ValueError(f"objects: {entry!r} is not kind:seed or kind:first-last")
+        if kind not in KINDS:
+            raise ValueError(f"objects: unknown kind {kind!r} in {entry!r}; expected one of "
+                             f"{', '.join(KINDS)}")
+        stop = int(last) if dash else int(first)
+        if stop < int(first):
+            raise ValueError(f"objects: {entry!r} runs backwards")
+        objects += [(kind, s) for s in range(int(first), stop + 1)]
+    if not objects:
+        raise ValueError("objects: no object given")
+    twice = [o for o, n in collections.Counter(objects).items() if n > 1]
+    if twice:
+        raise ValueError(f"objects: {twice[0][0]}:{twice[0][1]} is listed twice")
+    return objects
+
+
+def check_objects(objects: list[tuple[str, int]], split: str) -> None:
+    """Refuse (SplitError naming it) any listed object that ``split`` does not own."""
+    from sim_harness.objects import ObjectSpec
+
+    for kind, seed in objects:
+        ObjectSpec(kind, seed, split)
+
+
 def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
               split: str = "train", candidates_from: str = "rendered",
-              scenes: str = "single") -> list[dict[str, Any]]:
+              scenes: str = "single", obj: tuple[str, int] | None = None,
+              ) -> list[dict[str, Any]]:
     """All trials of one shard; a pure function of its arguments (reproducible).
 
     ``candidates_from="rendered"`` plans the candidates on what the camera rig sees of the
@@ -217,7 +260,9 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
     ``"mesh"`` plans them on the complete ground-truth surface. ``scenes="single"``: one
     object dropped alone on the table; ``"clutter"``: a generated scene of the split at a
     random clutter level, one of its objects the target, the others hiding part of it from
-    the cameras, in the mapper's collision cloud and in the hand's way during the trial."""
+    the cameras, in the mapper's collision cloud and in the hand's way during the trial.
+    ``obj``: the shard's object as (kind, seed), instead of one drawn at random from the
+    split (single scenes only; an object of another split is refused)."""
     if candidates_from not in CANDIDATE_CLOUDS:
         raise ValueError(f"candidates_from '{candidates_from}': expected one of "
                          f"{', '.join(CANDIDATE_CLOUDS)}")
@@ -225,9 +270,11 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
         raise ValueError(f"scenes '{scenes}': expected one of {', '.join(SCENE_KINDS)}")
     if scenes == "clutter" and candidates_from != "rendered":
         raise ValueError("clutter trials plan on the rendered cloud (candidates_from='rendered')")
+    if scenes == "clutter" and obj is not None:
+        raise ValueError("a clutter shard's objects come from its generated scene, not obj")
     from services.hands.registry import load_hand
     from sim_harness.execution import HandAsset
-    from sim_harness.objects import objects_for_split
+    from sim_harness.objects import ObjectSpec, objects_for_split
     from sim_harness.world import World
 
     rng = np.random.default_rng([seed, shard, zlib.crc32(split.encode())]
@@ -236,7 +283,8 @@ def run_shard(hand_name: str, shard: int, per_shard: int, seed: int,
     asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
     if scenes == "clutter":
         return _clutter_shard(hand, asset, per_shard, rng, split)
-    spec = objects_for_split(split, rng, 1)[0]  # the generator refuses other splits' objects
+    # either way an object of another split is refused
+    spec = objects_for_split(split, rng, 1)[0] if obj is None else ObjectSpec(*obj, split)
     with World(seed=int(rng.integers(1 << 31))) as world:
         yaw = rng.uniform(0, 2 * np.pi)
         body = world.add_object(spec, (0.0, 0.0, 0.15),
@@ -463,14 +511,21 @@ def label_agreement(root: Path, jitters: list[tuple[float, float]], workers: int
 
 def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, workers: int,
              address: str | None, seed: int = 0, split: str = "train",
-             candidates_from: str = "rendered", scenes: str = "single") -> dict[str, Any]:
-    """Run the shards of ``trials`` trials per hand on Ray; returns throughput figures."""
+             candidates_from: str = "rendered", scenes: str = "single",
+             objects: list[tuple[str, int]] | None = None) -> dict[str, Any]:
+    """Run the shards of ``trials`` trials per hand on Ray; returns throughput figures.
+    ``objects``: one shard per listed object, in order, instead (``trials`` is then
+    ignored); a resumed run must list the same objects."""
     import ray
 
+    if objects is not None:
+        if scenes != "single":
+            raise ValueError("objects: only single-object scenes take listed objects")
+        check_objects(objects, split)  # before any trial runs
     ray.init(address=address, num_cpus=None if address else workers,
              include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
     remote = ray.remote(num_cpus=1)(run_shard)
-    shards_per_hand = max(1, -(-trials // per_shard))
+    shards_per_hand = len(objects) if objects else max(1, -(-trials // per_shard))
     todo = []
     for hand in hands:
         (out_dir / hand).mkdir(parents=True, exist_ok=True)
@@ -480,7 +535,8 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
             path = out_dir / hand / f"shard_{s:05d}.jsonl"
             if not path.exists():  # resumable: finished shards stay
                 todo.append((hand, s, path))
-    pending = {remote.remote(h, s, per_shard, seed, split, candidates_from, scenes): (h, s, path)
+    pending = {remote.remote(h, s, per_shard, seed, split, candidates_from, scenes,
+                             objects[s] if objects else None): (h, s, path)
                for h, s, path in todo}
     t0, done_trials, positives = time.monotonic(), 0, 0
     while pending:
