@@ -92,3 +92,13 @@ def test_clutter_trials_record_their_neighbours_and_reproduce() -> None:
     again = run_shard("parallel", 0, 2, 0, "train", scenes="clutter")
     assert [(r["label"], r["T_world_base"]) for r in again] == \
         [(r["label"], r["T_world_base"]) for r in recs]
+
+
+def test_a_listed_object_is_the_shards_object() -> None:
+    from services.scorer.datagen import run_shard
+    from sim_harness.splits import SplitError
+
+    recs = run_shard("parallel", 0, 2, 0, "train", candidates_from="mesh", obj=("box", 17))
+    assert recs and {(r["object_kind"], r["object_seed"]) for r in recs} == {("box", 17)}
+    with pytest.raises(SplitError):  # a validation object never reaches a training shard
+        run_shard("parallel", 0, 2, 0, "train", obj=("box", 10_017))
