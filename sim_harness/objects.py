@@ -46,6 +46,8 @@ from sim_harness.splits import (
 
 RANDOM_URDF = "random_urdf"
 KINDS: tuple[str, ...] = (RANDOM_URDF, *parts.PROCEDURAL_KINDS)
+# pybullet_data ships random_urdfs/168/168.obj with every vertex NaN: no shape to grasp.
+BROKEN_RANDOM_URDFS: frozenset[int] = frozenset({168})
 # Bump when `parts` geometry changes so stale cache entries are never reused.
 GEOMETRY_VERSION = 1
 DEFAULT_LATERAL_FRICTION = 0.5
@@ -72,6 +74,9 @@ class ObjectSpec:
         check_split(self.split)
         if self.kind not in KINDS:
             raise ValueError(f"unknown object kind {self.kind!r}; expected one of {KINDS}")
+        if self.kind == RANDOM_URDF and self.seed in BROKEN_RANDOM_URDFS:
+            raise ValueError(f"random_urdf {self.seed}: pybullet_data's mesh of it has only "
+                             "NaN vertices (sim_harness.objects.BROKEN_RANDOM_URDFS)")
         owner = (
             random_urdf_split(self.seed)
             if self.kind == RANDOM_URDF
@@ -295,7 +300,8 @@ def objects_for_split(
     Each object is procedural with probability `procedural_fraction` (kind uniform over the
     procedural entries of `kinds`), otherwise a random_urdf; `kinds` restricts both choices.
     Seeds are uniform over `splits.PROCEDURAL_SEED_RANGES` / `RANDOM_URDF_RANGES` (held-out
-    procedural objects are drawn from 20000–29999, a subset of the held-out seeds ≥ 20000).
+    procedural objects are drawn from 20000–29999, a subset of the held-out seeds ≥ 20000),
+    never one of `BROKEN_RANDOM_URDFS`.
     """
     check_split(split)
     kinds = KINDS if kinds is None else kinds
@@ -315,5 +321,8 @@ def objects_for_split(
         else:
             kind = RANDOM_URDF
             start, stop = RANDOM_URDF_RANGES[split]
-        specs.append(ObjectSpec(kind, int(rng.integers(start, stop)), split))
+        seed = int(rng.integers(start, stop))
+        while kind == RANDOM_URDF and seed in BROKEN_RANDOM_URDFS:  # draws without it stay put
+            seed = int(rng.integers(start, stop))
+        specs.append(ObjectSpec(kind, seed, split))
     return specs

@@ -12,6 +12,7 @@ import pytest
 import trimesh
 
 from sim_harness.objects import (
+    BROKEN_RANDOM_URDFS,
     KINDS,
     RANDOM_URDF,
     ObjectSpec,
@@ -84,6 +85,18 @@ def test_objects_for_split_samples_only_that_split(split: str) -> None:
         owner = random_urdf_split(s.seed) if s.kind == RANDOM_URDF else procedural_split(s.seed)
         assert owner == split
     assert {s.kind for s in specs} == set(KINDS)  # 200 draws reach every kind
+
+
+def test_every_random_urdf_has_a_finite_mesh_but_the_broken_ones_are_refused() -> None:
+    """pybullet_data's random_urdf 168 has only NaN vertices: specs refuse it, draws skip it."""
+    finite = {i for i in range(1000) if i not in BROKEN_RANDOM_URDFS and np.isfinite(
+        build_asset(ObjectSpec(RANDOM_URDF, i, random_urdf_split(i))).mesh().vertices).all()}
+    assert finite == set(range(1000)) - BROKEN_RANDOM_URDFS
+    for seed in BROKEN_RANDOM_URDFS:
+        with pytest.raises(ValueError, match=f"random_urdf {seed}"):
+            ObjectSpec(RANDOM_URDF, seed, random_urdf_split(seed))
+    drawn = objects_for_split("train", np.random.default_rng(0), 4000, kinds=(RANDOM_URDF,))
+    assert {s.seed for s in drawn}.isdisjoint(BROKEN_RANDOM_URDFS)
 
 
 @pytest.mark.parametrize("kind", PROCEDURAL_KINDS)
