@@ -221,9 +221,18 @@ def cmd_scorer(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("ray") is None:
         raise SystemExit("adavlg scorer gen-data runs on Ray: pip install -e '.[datagen]'")
+    from services.hands.registry import list_hands
     from services.scorer.datagen import check_objects, gen_data, parse_objects
 
     hands = args.hands.split(",")
+    unknown = [h for h in hands if h not in list_hands()]
+    if unknown:
+        raise SystemExit(f"--hands: unknown hand(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(list_hands())}")
+    for flag, value in (("--trials", args.trials), ("--per-shard", args.per_shard),
+                        ("--workers", args.workers)):
+        if value is not None and value < 1:
+            raise SystemExit(f"{flag} must be at least 1, not {value}")
     out = Path(args.out or f"{TRIALS_ROOT}/{args.split}")
     objects = None
     if args.objects is not None:

@@ -102,3 +102,19 @@ def test_a_listed_object_is_the_shards_object() -> None:
     assert recs and {(r["object_kind"], r["object_seed"]) for r in recs} == {("box", 17)}
     with pytest.raises(SplitError):  # a validation object never reaches a training shard
         run_shard("parallel", 0, 2, 0, "train", obj=("box", 10_017))
+
+
+@pytest.mark.parametrize("flags, names", [
+    (["--hands", "parallel,robotiq"], "unknown hand(s) robotiq"),
+    (["--per-shard", "0"], "--per-shard must be at least 1"),
+    (["--objects", "box:3", "--trials", "5"], "drop --trials"),
+    (["--objects", "random_urdf:850"], "belongs to split 'validation'"),
+])
+def test_bad_gen_data_flags_stop_before_any_trial(tmp_path: Path, flags: list[str],
+                                                  names: str) -> None:
+    out = tmp_path / "data"
+    done = subprocess.run([sys.executable, "-m", "services.cli", "scorer", "gen-data", *flags,
+                           "--out", str(out)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode != 0 and names in done.stderr
+    assert not out.exists()  # nothing written, no Ray started
