@@ -94,6 +94,10 @@ def plot() -> None:
         ax.scatter([objects_1], [100 * checkpoint["validation"]["accuracy"]], marker="s",
                    color="C2", zorder=3, label="section 17, checkpoint 1 (new trials)")
         print(f"line at {objects_1} objects: {intercept + slope * np.log2(objects_1):.1f} %")
+    fill = more.get("fill, seed 0")
+    if fill:  # section 19: every dh3 root, 2,031 distinct objects
+        ax.scatter([2031], [100 * fill["validation"]["accuracy"]], marker="D", color="C3",
+                   zorder=3, label="section 19: + every training random URDF")
     ax.axhline(88, color="grey", lw=0.8, ls=":", label="88 % (the rule)")
     ax.axhline(89.9, color="red", lw=0.8, ls=":", label="3 mm ideal (section 8)")
     ax.set_xscale("log", base=2)
