@@ -88,16 +88,15 @@ def plot() -> None:
     ax.plot(2 ** line_x, intercept + slope * line_x, "--",
             label=f"line through the means: {slope:+.1f} points per doubling")
     more = json.loads((here.parent / "dh3_more_objects_probe.json").read_text())
-    checkpoint = more.get("1066 new shards, seed 0")
-    if checkpoint:  # section 17: 1,066 + 711 distinct objects (see its "kinds" mode)
-        objects_1 = 1066 + more["by object kind"]["objects"]["not_in_old"]
-        ax.scatter([objects_1], [100 * checkpoint["validation"]["accuracy"]], marker="s",
-                   color="C2", zorder=3, label="section 17, checkpoint 1 (new trials)")
-        print(f"line at {objects_1} objects: {intercept + slope * np.log2(objects_1):.1f} %")
-    fill = more.get("fill, seed 0")
-    if fill:  # section 19: every dh3 root, 2,031 distinct objects
-        ax.scatter([2031], [100 * fill["validation"]["accuracy"]], marker="D", color="C3",
-                   zorder=3, label="section 19: + every training random URDF")
+    # sections 17 and 19 (seeds 0 and 1): 1,066 + 711 and 2,031 distinct objects ("kinds")
+    objects_1 = 1066 + more["by object kind"]["objects"]["not_in_old"]
+    for prefix, n, marker, colour, label in (
+            ("1066 new shards", objects_1, "s", "C2", "section 17, checkpoint 1 (new trials)"),
+            ("fill", 2031, "D", "C3", "section 19: + every training random URDF")):
+        runs_n = [r for k, r in more.items() if k.startswith(prefix)]
+        ax.scatter([n] * len(runs_n), [100 * r["validation"]["accuracy"] for r in runs_n],
+                   marker=marker, color=colour, zorder=3, label=f"{label}, seeds 0 and 1")
+    print(f"line at {objects_1} objects: {intercept + slope * np.log2(objects_1):.1f} %")
     ax.axhline(88, color="grey", lw=0.8, ls=":", label="88 % (the rule)")
     ax.axhline(89.9, color="red", lw=0.8, ls=":", label="3 mm ideal (section 8)")
     ax.set_xscale("log", base=2)
