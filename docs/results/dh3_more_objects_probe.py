@@ -11,7 +11,6 @@ random_urdf and on procedural objects, per run. Results go to
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -39,9 +38,7 @@ def shard_trials(paths: list[Path], cache: Path) -> train_lib.HoiDataset:
     """The HOI (rendered clouds) of the trials in ``paths``, cached in ``cache``."""
     if cache.is_file():
         return train_lib.load_dataset(cache)
-    records = [json.loads(line) for p in paths for line in p.read_text().splitlines()
-               if line.strip()]
-    ds = train_lib.build_dataset(records, source="rendered")
+    ds = train_lib.build_dataset(train_lib.read_shards(paths), source="rendered")
     train_lib.save_dataset(ds, cache)
     return ds
 
@@ -86,12 +83,13 @@ def fill(seed: int = 0, threads: int = 2) -> None:
     listed = len(parse_objects(f"@{FILL_ROOT / 'objects.txt'}"))
     if len(paths) < listed:
         raise SystemExit(f"{FILL_ROOT} has {len(paths)} of its {listed} shards: finish it first")
+    seed4 = new_shards()
     parts = [dh3_dataset(ROOTS, CACHE / "train.npz", "rendered"), new_trials(1066),
-             shard_trials(new_shards()[1066:], CACHE / f"seed4_from1066_to{len(new_shards())}.npz"),
+             shard_trials(seed4[1066:], CACHE / f"seed4_from1066_to{len(seed4)}.npz"),
              shard_trials(paths, CACHE / f"urdf_fill_{len(paths)}.npz")]
     card = train_dh3(parts, Path(f"/tmp/dh3_more_objects/fill_seed{seed}.pt"), seed, threads,
-                     {"seed4_shards": len(new_shards()), "fill_shards": len(paths)})
-    result = {"seed4_shards": len(new_shards()), "fill_shards": len(paths), "seed": seed,
+                     {"seed4_shards": len(seed4), "fill_shards": len(paths)})
+    result = {"seed4_shards": len(seed4), "fill_shards": len(paths), "seed": seed,
               "threads": threads, "trials": sum(len(d) for d in parts),
               "training_seconds": card["training_seconds"],
               **{name: rows["dh3"] for name, rows in card["eval"].items()}}
@@ -103,9 +101,7 @@ def distinct_objects(shards: int) -> dict[str, int]:
     many of them section 1's roots do not."""
     def objects(records: list[dict]) -> set[tuple[str, int]]:
         return {(r["object_kind"], r["object_seed"]) for r in records if r["hand"] == "dh3"}
-    paths = new_shards(shards)
-    new = objects([json.loads(line) for p in paths for line in p.read_text().splitlines()
-                   if line.strip()])
+    new = objects(train_lib.read_shards(new_shards(shards)))
     old = objects([r for root in ROOTS for r in train_lib.load_records(Path(root))])
     return {"old": len(old), "new_shards": shards, "distinct": len(new),
             "not_in_old": len(new - old), "random_urdf_not_in_old":

@@ -432,10 +432,10 @@ def relabel_shard(src: Path, dst: Path) -> tuple[int, int]:
     """The trials of shard ``src`` run again with the current protocol, each record's label,
     translation, rotation, rise and protocol replaced, written atomically to ``dst``
     -> (trials, labels that changed)."""
-    from services.scorer.train import record_groups
+    from services.scorer.train import read_shards, record_groups
     from sim_harness.trials import PROTOCOL
 
-    records = [json.loads(line) for line in src.read_text().splitlines() if line.strip()]
+    records = read_shards([src])
     changed = 0
     for idx in record_groups(records).values():
         for i, o in zip(idx, replay_outcomes([records[i] for i in idx]), strict=True):

@@ -90,9 +90,15 @@ class HoiDataset:
         return len(self.labels)
 
 
-def load_records(root: Path) -> list[dict[str, Any]]:
-    return [json.loads(line) for path in sorted(root.glob("*/shard_*.jsonl"))
+def read_shards(paths: list[Path]) -> list[dict[str, Any]]:
+    """The trial records of the JSONL shards ``paths``, in order."""
+    return [json.loads(line) for path in paths
             for line in path.read_text().splitlines() if line.strip()]
+
+
+def load_records(root: Path) -> list[dict[str, Any]]:
+    """Every trial record of a root's ``<hand>/shard_*.jsonl`` shards, in path order."""
+    return read_shards(sorted(root.glob("*/shard_*.jsonl")))
 
 
 def record_groups(records: list[dict[str, Any]]) -> dict[tuple, list[int]]:
