@@ -100,6 +100,10 @@ def bench_type_priors(args: argparse.Namespace, out: Path) -> int:
     from services.stack import running_stack
     from sim_harness.calibrate import calibrate_hand, calibration_document
 
+    if args.split not in (None, "train"):
+        # the priors rank served candidates: objects outside training must not shape them
+        raise SystemExit(f"--split {args.split}: type priors are measured on training "
+                         "objects only")
     hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
     seed = args.seed if args.seed < 1_000_000 else 0  # training scene seeds
     results = {}
@@ -143,6 +147,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
 
     hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
     levels = (args.level or "dense,random,loose").split(",")
+    split = args.split or "heldout"
     records_path = out.with_suffix(".trials.jsonl")
     image_dir = out.parent / f"{out.stem}_images" if args.images else None
     # The type-prior ranking is what the gateway falls back to when no scorer model is served.
@@ -170,7 +175,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                                                   timeout_s=120) as client:
         for hand in hands:
             for level in levels:
-                summary, _ = run_clutter_bench(client, hand, args.split, level, args.scenes,
+                summary, _ = run_clutter_bench(client, hand, split, level, args.scenes,
                                                args.seed, mode=args.mode, image_dir=image_dir,
                                                records_path=records_path, ranking=args.ranking,
                                                scorer_weights=weights, settings=settings)
@@ -569,7 +574,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default services.scorer.bench.SPEED_REPEATS, 5)")
     p.add_argument("--hand", default=None, help="clutter: hand(s), comma-separated")
     p.add_argument("--level", default=None, help="clutter: dense,random,loose (default all)")
-    p.add_argument("--split", default="heldout", choices=["train", "validation", "heldout"])
+    p.add_argument("--split", default=None, choices=["train", "validation", "heldout"],
+                   help="clutter: object and scene split (default heldout); "
+                        "type-priors: train only")
     p.add_argument("--scenes", type=int, default=20)
     p.add_argument("--seed", type=int, default=1_000_000)
     p.add_argument("--mode", default="cluttered", choices=["cluttered", "oracle_interface"])
