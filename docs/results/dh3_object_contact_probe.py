@@ -13,13 +13,14 @@ as shipped or with some of those tags dropped. Validation only. From the reposit
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import json
 import re
 import sys
 import tempfile
-import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,6 +35,15 @@ SETTINGS: dict[str, tuple[str, ...]] = {
     "drop_erp_cfm": ("contact_erp", "contact_cfm"),
     "drop_all": ("contact_erp", "contact_cfm", "inertia_scaling", "rolling_friction"),
 }
+
+
+def _timestep_probe() -> Any:
+    """Sections 3-6's probe module: its exact and jittered runs."""
+    spec = importlib.util.spec_from_file_location("dh3_timestep_probe",
+                                                  Path(__file__).parent / "dh3_timestep_probe.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def _install(setting: str) -> None:
@@ -77,19 +87,9 @@ def main(settings: list[str]) -> None:
     recorded = np.array([r["label"] for g in groups for r in g])
     rows = json.loads(OUT.read_text()) if OUT.exists() else []
     for setting in settings:
-        runs = {}
         # a fresh pool per setting: the patch lives in the worker processes
         with ProcessPoolExecutor(2) as pool:
-            for name, jitter_m, jitter_deg in (("exact", 0.0, 0.0), ("jitter", 0.003, 3.0)):
-                t0, labels = time.monotonic(), []
-                jobs = [(g, jitter_m, jitter_deg, setting) for g in groups]
-                for n, out in enumerate(pool.map(_labels, jobs)):
-                    labels += out
-                    print(f"\r  {setting} {name}: objects {n + 1}/{len(groups)} "
-                          f"{time.monotonic() - t0:5.0f} s", end="", file=sys.stderr,
-                          flush=True)
-                print(file=sys.stderr)
-                runs[name] = np.array(labels)
+            runs = _timestep_probe().exact_and_jittered(pool, _labels, groups, setting, setting)
         rows.append({"setting": setting, "dropped_tags": list(SETTINGS[setting]),
                      "trials": len(recorded),
                      "exact_repeats_recorded": float(np.mean(runs["exact"] == recorded)),

@@ -16,8 +16,10 @@ from __future__ import annotations
 import json
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +43,25 @@ def _labels(job: tuple[list[dict], float, float, ExecutionOptions]) -> list[int]
     return [o.label for o in replay_outcomes(records, jitter_m, jitter_deg, options=options)]
 
 
+def exact_and_jittered(pool: Executor, labels_of: Callable[[tuple], list[int]],
+                       groups: list[list[dict]], setting: Any, tag: str,
+                       ) -> dict[str, np.ndarray]:
+    """Every group's trials run exactly and with the hand base moved 3 mm and turned 3
+    degrees: {"exact": labels, "jitter": labels}. ``labels_of((group, jitter_m, jitter_deg,
+    setting))`` runs one group in a worker."""
+    runs = {}
+    for name, jitter_m, jitter_deg in (("exact", 0.0, 0.0), ("jitter", 0.003, 3.0)):
+        t0, labels = time.monotonic(), []
+        jobs = [(g, jitter_m, jitter_deg, setting) for g in groups]
+        for n, out in enumerate(pool.map(labels_of, jobs)):
+            labels += out
+            print(f"\r  {tag} {name}: objects {n + 1}/{len(groups)} "
+                  f"{time.monotonic() - t0:5.0f} s", end="", file=sys.stderr, flush=True)
+        print(file=sys.stderr)
+        runs[name] = np.array(labels)
+    return runs
+
+
 def main(settings: list[tuple[int, int, dict[str, float | bool | str]]]) -> None:
     records = [r for r in load_records(ROOT) if r["hand"] == "dh3"]
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
@@ -50,17 +71,8 @@ def main(settings: list[tuple[int, int, dict[str, float | bool | str]]]) -> None
         for hz, iterations, contact in settings:
             options = ExecutionOptions(time_step_s=1.0 / hz, solver_iterations=iterations,
                                        **{CONTACT[k]: v for k, v in contact.items()})
-            runs = {}
-            for name, jitter_m, jitter_deg in (("exact", 0.0, 0.0), ("jitter", 0.003, 3.0)):
-                t0, labels = time.monotonic(), []
-                jobs = [(g, jitter_m, jitter_deg, options) for g in groups]
-                for n, out in enumerate(pool.map(_labels, jobs)):
-                    labels += out
-                    print(f"\r  1/{hz} s x {iterations} {name}: objects {n + 1}/{len(groups)} "
-                          f"{time.monotonic() - t0:5.0f} s", end="", file=sys.stderr,
-                          flush=True)
-                print(file=sys.stderr)
-                runs[name] = np.array(labels)
+            runs = exact_and_jittered(pool, _labels, groups, options,
+                                      f"1/{hz} s x {iterations}")
             rows.append({"time_step_s": 1.0 / hz, "solver_iterations": iterations,
                          **{CONTACT[k]: v for k, v in contact.items()},
                          "trials": len(recorded),
