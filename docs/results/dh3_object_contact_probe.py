@@ -86,16 +86,13 @@ def main(settings: list[str]) -> None:
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
     recorded = np.array([r["label"] for g in groups for r in g])
     rows = json.loads(OUT.read_text()) if OUT.exists() else []
+    probe = _timestep_probe()
     for setting in settings:
         # a fresh pool per setting: the patch lives in the worker processes
         with ProcessPoolExecutor(2) as pool:
-            runs = _timestep_probe().exact_and_jittered(pool, _labels, groups, setting, setting)
+            runs = probe.exact_and_jittered(pool, _labels, groups, setting, setting)
         rows.append({"setting": setting, "dropped_tags": list(SETTINGS[setting]),
-                     "trials": len(recorded),
-                     "exact_repeats_recorded": float(np.mean(runs["exact"] == recorded)),
-                     "jitter_3mm_3deg_repeats_exact":
-                         float(np.mean(runs["jitter"] == runs["exact"])),
-                     "positive_rate_exact": float(np.mean(runs["exact"]))})
+                     **probe.label_stats(runs, recorded)})
         print(json.dumps(rows[-1]))
         OUT.write_text(json.dumps(rows, indent=2) + "\n")
 

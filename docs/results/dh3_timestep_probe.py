@@ -62,6 +62,15 @@ def exact_and_jittered(pool: Executor, labels_of: Callable[[tuple], list[int]],
     return runs
 
 
+def label_stats(runs: dict[str, np.ndarray], recorded: np.ndarray) -> dict[str, float]:
+    """What `exact_and_jittered`'s runs say: does the exact run repeat the recorded label,
+    does the jittered one repeat the exact one, and how many hold."""
+    return {"trials": len(recorded),
+            "exact_repeats_recorded": float(np.mean(runs["exact"] == recorded)),
+            "jitter_3mm_3deg_repeats_exact": float(np.mean(runs["jitter"] == runs["exact"])),
+            "positive_rate_exact": float(np.mean(runs["exact"]))}
+
+
 def main(settings: list[tuple[int, int, dict[str, float | bool | str]]]) -> None:
     records = [r for r in load_records(ROOT) if r["hand"] == "dh3"]
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
@@ -75,11 +84,7 @@ def main(settings: list[tuple[int, int, dict[str, float | bool | str]]]) -> None
                                       f"1/{hz} s x {iterations}")
             rows.append({"time_step_s": 1.0 / hz, "solver_iterations": iterations,
                          **{CONTACT[k]: v for k, v in contact.items()},
-                         "trials": len(recorded),
-                         "exact_repeats_recorded": float(np.mean(runs["exact"] == recorded)),
-                         "jitter_3mm_3deg_repeats_exact":
-                             float(np.mean(runs["jitter"] == runs["exact"])),
-                         "positive_rate_exact": float(np.mean(runs["exact"]))})
+                         **label_stats(runs, recorded)})
             print(json.dumps(rows[-1]))
             OUT.write_text(json.dumps(rows, indent=2) + "\n")
 
