@@ -13,16 +13,15 @@ as shipped or with some of those tags dropped. Validation only. From the reposit
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import re
 import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+from dh3_timestep_probe import exact_and_jittered, label_stats  # sections 3-6's runs
 
 from services.scorer.datagen import replay_outcomes
 from services.scorer.train import load_records, record_groups
@@ -35,15 +34,6 @@ SETTINGS: dict[str, tuple[str, ...]] = {
     "drop_erp_cfm": ("contact_erp", "contact_cfm"),
     "drop_all": ("contact_erp", "contact_cfm", "inertia_scaling", "rolling_friction"),
 }
-
-
-def _timestep_probe() -> Any:
-    """Sections 3-6's probe module: its exact and jittered runs."""
-    spec = importlib.util.spec_from_file_location("dh3_timestep_probe",
-                                                  Path(__file__).parent / "dh3_timestep_probe.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _install(setting: str) -> None:
@@ -86,13 +76,12 @@ def main(settings: list[str]) -> None:
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
     recorded = np.array([r["label"] for g in groups for r in g])
     rows = json.loads(OUT.read_text()) if OUT.exists() else []
-    probe = _timestep_probe()
     for setting in settings:
         # a fresh pool per setting: the patch lives in the worker processes
         with ProcessPoolExecutor(2) as pool:
-            runs = probe.exact_and_jittered(pool, _labels, groups, setting, setting)
+            runs = exact_and_jittered(pool, _labels, groups, setting, setting)
         rows.append({"setting": setting, "dropped_tags": list(SETTINGS[setting]),
-                     **probe.label_stats(runs, recorded)})
+                     **label_stats(runs, recorded)})
         print(json.dumps(rows[-1]))
         OUT.write_text(json.dumps(rows, indent=2) + "\n")
 

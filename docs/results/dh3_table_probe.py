@@ -13,7 +13,6 @@ in ``dh3_table_probe.json``; from the repository root:
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import sys
 import time
@@ -21,23 +20,14 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import dh3_neighbourhood_probe as nb  # section 8's trial order, replays and beta
 import numpy as np
 import pybullet as p
 
 from services.scorer.datagen import replay_outcomes
 from services.scorer.train import load_records, record_groups
 
-HERE = Path(__file__).parent
 OUT = Path(__file__).with_suffix(".json")
-
-
-def _neighbourhood() -> Any:
-    """Section 8's probe module: its trial order, replays and served beta."""
-    spec = importlib.util.spec_from_file_location("dh3_neighbourhood_probe",
-                                                  HERE / "dh3_neighbourhood_probe.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 # Per-process probe state: the table of the running trial, whether the hand is closing, and
@@ -110,7 +100,6 @@ def _split(mask: np.ndarray, recorded: np.ndarray, held: np.ndarray, replays: in
 
 
 def main(report_only: bool) -> None:
-    nb = _neighbourhood()
     records = [r for r in load_records(nb.ROOT) if r["hand"] == nb.HAND]
     groups = [[records[i] for i in idx] for idx in record_groups(records).values()]
     recorded = np.array([r["label"] for g in groups for r in g], np.float64)
