@@ -375,14 +375,31 @@ def replay_object(records: list[dict[str, Any]], jitter_m: float = 0.0,
     return [o.label for o in replay_outcomes(records, jitter_m, jitter_deg, seed)]
 
 
+def jittered_bases(records: list[dict[str, Any]], jitter_m: float = 0.0,
+                   jitter_deg: float = 0.0, seed: int = 0) -> np.ndarray:
+    """T_world_base [N, 4, 4] of one recorded object's trials, each hand base turned by
+    ``jitter_deg`` about its own origin and then moved by ``jitter_m`` (m), in random
+    directions drawn from ``seed`` and the object: the poses `replay_outcomes` runs, so a
+    model can be scored at exactly the poses a replay labelled."""
+    from scipy.spatial.transform import Rotation
+
+    r0 = records[0]
+    rng = np.random.default_rng([seed, r0["object_seed"], zlib.crc32(r0["object_kind"].encode())])
+    direction = rng.normal(size=(len(records), 2, 3))  # per trial: turn axis, shift direction
+    direction /= np.linalg.norm(direction, axis=2, keepdims=True)
+    T = np.array([r["T_world_base"] for r in records], dtype=np.float64).reshape(-1, 4, 4)
+    turn = Rotation.from_rotvec(direction[:, 0] * np.radians(jitter_deg)).as_matrix()
+    T[:, :3, :3] = turn @ T[:, :3, :3]
+    T[:, :3, 3] += direction[:, 1] * jitter_m
+    return T
+
+
 def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
                     jitter_deg: float = 0.0, seed: int = 0,
                     options: ExecutionOptions | None = None) -> list[Any]:
     """`replay_object`'s trial outcomes (`sim_harness.trials.TrialOutcome`), the recorded
     neighbours of a clutter trial standing at their poses. ``options``: the executor's
     (its time step the world's too); None = the protocol's."""
-    from scipy.spatial.transform import Rotation
-
     from services.hands.registry import load_hand
     from services.mapper.core import MapperOptions
     from services.scorer.hoi import grasp_frames
@@ -396,7 +413,7 @@ def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
     kind, obj_seed = r0["object_kind"], r0["object_seed"]
     hand = load_hand(r0["hand"])
     asset = HandAsset(hand.name, hand.urdf_text, list(hand.spec.couplings))
-    rng = np.random.default_rng([seed, obj_seed, zlib.crc32(kind.encode())])
+    T_world_base = jittered_bases(records, jitter_m, jitter_deg, seed)
     # Records keep no pregrasp: the mapper's is the grasp moved back along the CGR's approach,
     # the z axis of the grasp's contact frame (PCF).
     T_base_pcf = grasp_frames(hand, [r["grasp_type"] for r in records],
@@ -408,16 +425,10 @@ def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
         body = world.add_object(ObjectSpec(kind, obj_seed, object_split(kind, obj_seed)),
                                 r0["object_position_m"], r0["object_orientation_xyzw"])
         others = add_neighbours(world, r0.get("neighbours", []))
-        for r, T_bp in zip(records, T_base_pcf, strict=True):
+        for r, T_bp, T_jit in zip(records, T_base_pcf, T_world_base, strict=True):
             world.set_pose(body, r["object_position_m"], r["object_orientation_xyzw"])
             for b, nb in zip(others, r0.get("neighbours", []), strict=True):
                 world.set_pose(b, nb["position_m"], nb["orientation_xyzw"])
-            direction = rng.normal(size=(2, 3))
-            direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-            T_jit = np.array(r["T_world_base"])  # turned about the base origin, then shifted
-            T_jit[:3, :3] = Rotation.from_rotvec(
-                direction[0] * np.radians(jitter_deg)).as_matrix() @ T_jit[:3, :3]
-            T_jit[:3, 3] += direction[1] * jitter_m
             T_pre = T_jit.copy()
             T_pre[:3, 3] -= pregrasp_offset_m * (T_jit[:3, :3] @ T_bp[:3, 2])
             command = GraspCommand(r["grasp_type"], hand.joint_names, np.array(r["q_full"]),
