@@ -151,6 +151,10 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
         from services.scorer.hoi import grasp_frames, squeeze_target
         from services.scorer.scoring import score_candidates
 
+        if not request.hand:
+            raise InvalidArgumentError.single(
+                "hand", f"required: the hand the candidates are for; known: "
+                f"{', '.join(list_hands())}")
         try:
             hand = load_hand(request.hand)
         except KeyError as exc:
@@ -169,8 +173,19 @@ class ScorerServicer(pb_grpc.ScorerServiceServicer):
                     "object.normals", f"row {zero[0]} has zero length; send unit normals, or "
                     "none and the scorer estimates them")
             nrm = nrm / length[:, None]
+        elif len(pts) < 3:
+            raise InvalidArgumentError.single(
+                "object.normals", f"required with fewer than 3 points (got {len(pts)}): "
+                "normals cannot be estimated from them")
         else:
             nrm = outward_normals(pts)
+        # A candidate may leave its hand unset; one naming another hand is not this request's.
+        other = [k for k, g in enumerate(request.candidates) if g.hand and g.hand != hand.name]
+        if other:
+            raise InvalidArgumentError.single(
+                f"candidates[{other[0]}].hand",
+                f"'{request.candidates[other[0]].hand}' is not the request's hand "
+                f"'{hand.name}': score each hand's candidates in its own request")
         closing = self.model.config.closing
         T = poses_to_matrices([g.base_pose for g in request.candidates],
                               "candidates[{}].base_pose")

@@ -88,6 +88,42 @@ def test_scores_candidates_with_the_committed_model(monkeypatch: pytest.MonkeyPa
         assert err.value.violations[0].field == "candidates[1].grasp_type"
 
 
+def test_a_request_that_cannot_be_scored_as_sent_is_refused_naming_the_field(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """No hand, a candidate of another hand, or too few points to estimate normals from:
+    each is refused naming its field, not scored as something else or crashed on."""
+    monkeypatch.delenv("ADAVLG_SCORER_WEIGHTS", raising=False)
+    servicer = ScorerServicer()
+    asyncio.run(servicer.load())
+
+    def no_hand(r: scorer_pb2.ScoreRequest) -> None:
+        r.hand = ""
+
+    def other_hand(r: scorer_pb2.ScoreRequest) -> None:
+        r.candidates[1].hand = "dh3"  # its joints are the parallel's: it would score
+
+    def one_point(r: scorer_pb2.ScoreRequest) -> None:
+        r.object.points_m.CopyFrom(to_ndarray(np.array([[0.0, 0.0, 0.05]], np.float32)))
+        r.object.ClearField("normals")
+
+    for spoil, field, message in ((no_hand, "hand", "required"),
+                                  (other_hand, "candidates[1].hand", "not the request's"),
+                                  (one_point, "object.normals", "fewer than 3 points")):
+        bad = _request()
+        spoil(bad)
+        with pytest.raises(InvalidArgumentError, match=message) as err:
+            servicer._score(bad)
+        assert err.value.violations[0].field == field
+    # A candidate that leaves its hand unset is the request's, and one point with its
+    # normal is enough to score against.
+    req = _request()
+    req.candidates[0].hand = ""
+    req.object.points_m.CopyFrom(to_ndarray(np.array([[0.0, 0.0, 0.05]], np.float32)))
+    req.object.normals.CopyFrom(to_ndarray(np.array([[0.0, 0.0, 1.0]], np.float32)))
+    beta = from_ndarray(servicer._score(req).stability, "stability")
+    assert beta.shape == (2,) and np.isfinite(beta).all()
+
+
 def test_without_weights_score_is_unimplemented(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("ADAVLG_SCORER_WEIGHTS", "none")
     servicer = ScorerServicer()
