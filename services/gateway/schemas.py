@@ -17,6 +17,11 @@ from adavlg.codecs import InvalidArgumentError, pose_to_matrix, to_ndarray, vec3
 from adavlg.v1 import grasp_pb2, mapper_pb2, types_pb2
 
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+# The proto's integer widths: a JSON integer beyond them is a 422 naming the field, not an
+# overflow while encoding.
+Int32 = Annotated[int, Field(ge=-(2 ** 31), le=2 ** 31 - 1)]
+UInt32 = Annotated[int, Field(ge=0, le=2 ** 32 - 1)]
+PositiveUInt32 = Annotated[int, Field(gt=0, le=2 ** 32 - 1)]
 _RANKING = {types_pb2.RANKING_UNSPECIFIED: "unspecified",
             types_pb2.RANKING_CGR_PROBABILITY: "cgr_probability",
             types_pb2.RANKING_SCORER: "scorer",
@@ -35,7 +40,7 @@ class PackedArray(Strict):
     """A packed little-endian array, byte-identical to the protobuf NdArray."""
 
     dtype: Literal["float32", "float64", "uint8", "uint16", "int32", "int64", "bool"]
-    shape: list[Annotated[int, Field(ge=0)]]
+    shape: list[Annotated[int, Field(ge=0, le=2 ** 63 - 1)]]
     data_b64: str
 
 
@@ -53,9 +58,14 @@ def array_to_proto(value: ArrayIn | None, field: str, dtype: str = "float32") ->
             raise InvalidArgumentError.single(f"{field}.data_b64", f"not base64: {exc}") from exc
         enum = types_pb2.DataType.Value(f"DATA_TYPE_{value.dtype.upper()}")
         return types_pb2.NdArray(data=data, dtype=enum, shape=value.shape)
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.dtype == object:
-        raise InvalidArgumentError.single(field, "ragged nested list")
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except ValueError as exc:  # numpy refuses ragged nesting outright
+        raise InvalidArgumentError.single(
+            field, "ragged nested list: every row needs the same length") from exc
+    if dtype == "float32" and np.isfinite(arr).all() and (np.abs(arr) > np.finfo(np.float32).max
+                                                          ).any():
+        raise InvalidArgumentError.single(field, "a value is beyond float32's range (3.4e38)")
     return to_ndarray(arr.astype(dtype))
 
 
@@ -76,13 +86,13 @@ class ContactGraspIn(Strict):
     baseline: Vector3
     width_m: float
     contact_probability: float = 1.0
-    instance_id: int = 0
+    instance_id: Int32 = 0
 
 
 class ObjectGeometryIn(Strict):
     points_m: ArrayIn = Field(description="[N, 3] metres, world frame")
     normals: ArrayIn | None = Field(None, description="[N, 3] unit outward normals, world frame")
-    instance_id: int = 0
+    instance_id: Int32 = 0
     label: str = ""
 
 
@@ -99,7 +109,7 @@ class ConstraintsIn(Strict):
     approach_cone_axis: Vector3 | None = Field(
         None, description="unit axis; e.g. [0, 0, -1] with 90 deg = never from below")
     max_approach_angle_deg: float = 0.0
-    max_candidates: Annotated[int, Field(ge=0)] = 0
+    max_candidates: UInt32 = 0
 
 
 class IntrinsicsIn(Strict):
@@ -107,8 +117,8 @@ class IntrinsicsIn(Strict):
     fy: float
     cx: float
     cy: float
-    width: Annotated[int, Field(gt=0)]
-    height: Annotated[int, Field(gt=0)]
+    width: PositiveUInt32
+    height: PositiveUInt32
 
 
 class CameraViewIn(Strict):
@@ -149,15 +159,15 @@ class CameraViewIn(Strict):
 
 
 class PixelIn(Strict):
-    view_index: Annotated[int, Field(ge=0)]
-    u: Annotated[int, Field(ge=0)]
-    v: Annotated[int, Field(ge=0)]
+    view_index: UInt32
+    u: UInt32
+    v: UInt32
 
 
 class TargetIn(Strict):
     """Which object to grasp in a cluttered scene: an instance id or a pixel in a view."""
 
-    instance_id: int | None = None
+    instance_id: Int32 | None = None
     pixel: PixelIn | None = None
 
 
@@ -190,7 +200,7 @@ class PlanGraspIn(Strict):
         if self.target is not None:
             if self.target.pixel is not None:
                 px = self.target.pixel
-                req.target.pixel.CopyFrom(grasp_pb2.PixelTarget(view_index=px.view_index, u=px.u,
+                req.target.pixel.CopyFrom(types_pb2.PixelTarget(view_index=px.view_index, u=px.u,
                                                                 v=px.v))
             elif self.target.instance_id is not None:
                 req.target.instance_id = self.target.instance_id

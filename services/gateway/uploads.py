@@ -30,15 +30,28 @@ def _load_array(data: bytes, field: str) -> np.ndarray:
             raise InvalidArgumentError.single(field, f"unreadable .npy: {exc}") from exc
     try:
         return np.asarray(Image.open(io.BytesIO(data)))
+    except Image.DecompressionBombError as exc:  # a few kB of PNG can claim 10^10 pixels
+        raise InvalidArgumentError.single(field, f"image too large: {exc}") from exc
     except (UnidentifiedImageError, OSError) as exc:
         raise InvalidArgumentError.single(field, "neither a .npy array nor an image") from exc
+
+
+def _integers(arr: np.ndarray, field: str, dtype: type[np.integer], what: str) -> np.ndarray:
+    """``arr`` as ``dtype`` when every value is an integer in its range: a cast alone would
+    wrap 66,136 mm to 600 mm, or -1 to instance 65,535."""
+    info = np.iinfo(dtype)
+    if arr.dtype.kind not in "uib" or (arr.size and (arr.min() < info.min or arr.max() > info.max)):
+        found = arr.dtype if arr.dtype.kind not in "uib" else f"values {arr.min()}..{arr.max()}"
+        raise InvalidArgumentError.single(field, f"{what} must be integers in "
+                                                 f"{info.min}..{info.max}, got {found}")
+    return arr.astype(dtype)
 
 
 def _depth_array(arr: np.ndarray, field: str) -> np.ndarray:
     if arr.dtype in (np.float32, np.float64):
         return arr.astype(np.float32)
-    if arr.dtype in (np.uint16, np.int32, np.uint32):  # 16-bit PNGs decode as I;16 or I
-        return arr.astype(np.uint16)
+    if arr.dtype.kind in "ui":  # 16-bit PNGs decode as I;16 or I
+        return _integers(arr, field, np.uint16, "depth in millimetres")
     raise InvalidArgumentError.single(field, f"depth must be float32 metres or uint16 mm, "
                                              f"got {arr.dtype}")
 
@@ -47,7 +60,10 @@ async def request_from_form(form: FormData) -> grasp_pb2.PlanGraspRequest:
     raw = form.get("request")
     if raw is None:
         raise InvalidArgumentError.single("request", "multipart needs a JSON part 'request'")
-    text = (await raw.read()).decode() if isinstance(raw, UploadFile) else str(raw)
+    try:
+        text = (await raw.read()).decode() if isinstance(raw, UploadFile) else str(raw)
+    except UnicodeDecodeError as exc:
+        raise InvalidArgumentError.single("request", f"not UTF-8 text: {exc}") from exc
     try:
         body = PlanGraspIn.model_validate(json.loads(text))
     except json.JSONDecodeError as exc:
@@ -61,7 +77,15 @@ async def request_from_form(form: FormData) -> grasp_pb2.PlanGraspRequest:
     npz = form.get("arrays")
     if isinstance(npz, UploadFile):
         try:
-            with np.load(io.BytesIO(await npz.read()), allow_pickle=False) as z:
+            loaded = np.load(io.BytesIO(await npz.read()), allow_pickle=False)
+        except (ValueError, zipfile.BadZipFile, OSError) as exc:
+            raise InvalidArgumentError.single("arrays", f"unreadable .npz: {exc}") from exc
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a lone .npy: no names to go by
+            raise InvalidArgumentError.single(
+                "arrays", "an .npz archive of named arrays (depth_0, rgb_0, mask_0, ...), "
+                "not a single .npy array")
+        try:
+            with loaded as z:
                 arrays = {k: z[k] for k in z.files}
         except (ValueError, zipfile.BadZipFile, OSError) as exc:
             raise InvalidArgumentError.single("arrays", f"unreadable .npz: {exc}") from exc
@@ -70,7 +94,8 @@ async def request_from_form(form: FormData) -> grasp_pb2.PlanGraspRequest:
         if isinstance(color, UploadFile):
             view.color.encoded = await color.read()
         elif f"rgb_{i}" in arrays:
-            view.color.rgb.CopyFrom(to_ndarray(arrays[f"rgb_{i}"].astype(np.uint8)))
+            view.color.rgb.CopyFrom(to_ndarray(
+                _integers(arrays[f"rgb_{i}"], f"rgb_{i}", np.uint8, "colour")))
         if isinstance(depth, UploadFile):
             d = _load_array(await depth.read(), f"depth_{i}")
             view.depth.CopyFrom(to_ndarray(_depth_array(d, f"depth_{i}")))
@@ -79,5 +104,6 @@ async def request_from_form(form: FormData) -> grasp_pb2.PlanGraspRequest:
         m = (_load_array(await mask.read(), f"mask_{i}") if isinstance(mask, UploadFile)
              else arrays.get(f"mask_{i}"))
         if m is not None:
-            view.instance_mask.CopyFrom(to_ndarray(m.astype(np.uint16)))
+            view.instance_mask.CopyFrom(to_ndarray(
+                _integers(m, f"mask_{i}", np.uint16, "instance ids")))
     return req

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import base64
+import io
+import json
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from adavlg.codecs import InvalidArgumentError
 from services.gateway.app import create_app
 from services.gateway.backends import Backends
+from services.gateway.schemas import PlanGraspIn
 from tests.helpers import free_ports
 
 
@@ -75,3 +81,86 @@ def test_openapi_documents_problem_responses(client: TestClient) -> None:
     assert spec["openapi"].startswith("3.1")
     assert "application/problem+json" in spec["paths"]["/v1/grasps"]["post"]["responses"]["422"][
         "content"]
+
+
+_VIEW = {"intrinsics": {"fx": 100.0, "fy": 100.0, "cx": 2.0, "cy": 2.0, "width": 4,
+                        "height": 4},
+         "camera_to_world": {"position_m": [0, 0, 0.6], "orientation_xyzw": [1, 0, 0, 0]}}
+
+
+def _npy(arr: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, arr)
+    return buf.getvalue()
+
+
+def test_a_pixel_target_reaches_the_backends_rather_than_failing_in_the_gateway(
+        client: TestClient) -> None:
+    body = {"hand": "dh3", "mode": "cluttered", "views": [{**_VIEW, "depth": {
+        "dtype": "float32", "shape": [4, 4], "data_b64": base64.b64encode(
+            np.full((4, 4), 0.5, np.float32).tobytes()).decode()}}],
+        "target": {"pixel": {"view_index": 0, "u": 1, "v": 2}}}
+    req = PlanGraspIn.model_validate(body).to_proto()
+    assert (req.target.pixel.view_index, req.target.pixel.u, req.target.pixel.v) == (0, 1, 2)
+    assert client.post("/v1/grasps", json=body).status_code == 503  # backends down, not 500
+
+
+@pytest.mark.parametrize("path, value", [
+    (("target", "instance_id"), 2 ** 31), (("constraints", "max_candidates"), 2 ** 32),
+    (("views", 0, "intrinsics", "width"), 2 ** 32), (("target", "pixel", "u"), -1)])
+def test_integers_beyond_their_proto_width_are_422_naming_the_field(
+        client: TestClient, path: tuple, value: int) -> None:
+    body: dict = {"hand": "dh3", "mode": "cluttered", "views": [json.loads(json.dumps(_VIEW))],
+                  "target": {"pixel": {"view_index": 0, "u": 1, "v": 1}},
+                  "constraints": {}}
+    if path[0] == "target" and path[1] == "instance_id":
+        body["target"] = {}
+    node = body
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    resp = client.post("/v1/grasps", json=body)
+    assert resp.status_code == 422
+    assert ".".join(str(k) for k in path).replace(".0.", "[0].") in \
+        [e["field"] for e in resp.json()["errors"]]
+
+
+def test_ragged_or_float32_overflowing_lists_are_422_naming_the_field(
+        client: TestClient) -> None:
+    for points, problem in (([[0, 0, 0], [0, 0]], "ragged"), ([[1e300, 0, 0]], "float32")):
+        resp = client.post("/v1/grasps", json={"hand": "allegro", "interface": {
+            "object": {"points_m": points}, "cgrs": []}})
+        assert resp.status_code == 422, resp.text
+        error = resp.json()["errors"][0]
+        assert error["field"] == "interface.object.points_m" and problem in error["description"]
+
+
+@pytest.mark.parametrize("files, field", [
+    ({"arrays": ("a.npy", _npy(np.zeros((4, 4), np.float32)))}, "arrays"),
+    ({"depth_0": ("d.npy", _npy(np.full((4, 4), 66136, np.int32)))}, "depth_0"),
+    ({"mask_0": ("m.npy", _npy(np.full((4, 4), -1, np.int32)))}, "mask_0"),
+    ({"mask_0": ("m.npy", _npy(np.full((4, 4), 0.5, np.float32)))}, "mask_0"),
+])
+def test_multipart_files_that_would_be_misread_are_422_naming_the_part(
+        client: TestClient, files: dict, field: str) -> None:
+    request = {"hand": "dh3", "mode": "cluttered", "views": [_VIEW]}
+    resp = client.post("/v1/grasps", data={"request": json.dumps(request)}, files=files)
+    assert resp.status_code == 422, resp.text
+    assert resp.json()["errors"][0]["field"] == field
+
+
+def test_a_request_part_that_is_not_utf8_is_422(client: TestClient) -> None:
+    resp = client.post("/v1/grasps", files={"request": ("r.json", b"\xff\xfe{}")})
+    assert resp.status_code == 422 and resp.json()["errors"][0]["field"] == "request"
+
+
+def test_an_image_that_claims_a_huge_size_is_refused_not_decoded() -> None:
+    from PIL import Image
+
+    from services.gateway.uploads import _load_array
+
+    buf = io.BytesIO()
+    Image.new("1", (15000, 15000)).save(buf, format="PNG")  # a few kB for 2.25e8 pixels
+    with pytest.raises(InvalidArgumentError, match="too large") as err:
+        _load_array(buf.getvalue(), "depth_0")
+    assert err.value.violations[0].field == "depth_0"
