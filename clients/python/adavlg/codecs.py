@@ -80,6 +80,8 @@ def from_ndarray(
     ``allow_nonfinite`` only matters for float arrays (depth may carry NaN for "missing").
     The returned array is read-only and aliases the message bytes (no copy).
     """
+    if msg.dtype == pb.DATA_TYPE_UNSPECIFIED and not msg.data and not msg.shape:
+        raise InvalidArgumentError.single(field, "required: an NdArray with dtype, shape, data")
     if msg.dtype not in _ENUM_TO_DTYPE:
         raise InvalidArgumentError.single(
             f"{field}.dtype", f"unknown dtype {dtype_name(msg.dtype)}; expected one of "

@@ -100,3 +100,9 @@ def test_poses_decode_at_once_as_one_by_one_and_every_bad_pose_is_named() -> Non
     with pytest.raises(codecs.InvalidArgumentError) as err:
         codecs.poses_to_matrices(poses, "candidates[{}].base_pose")
     assert len(err.value.violations) == codecs.MAX_POSE_VIOLATIONS
+
+
+def test_an_array_never_set_is_reported_as_required() -> None:
+    with pytest.raises(codecs.InvalidArgumentError, match="required") as err:
+        codecs.from_ndarray(pb.NdArray(), "object.points_m")
+    assert err.value.violations[0].field == "object.points_m"
