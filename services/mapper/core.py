@@ -175,7 +175,8 @@ def validate_cgrs(cgrs: CGRs) -> tuple[np.ndarray, ...]:
         ("width_m", w),
         ("probability", pr),
     ):
-        bad = ~np.isfinite(a.reshape(n, -1)).all(axis=1)
+        # Reduce over the trailing axes rather than reshape(n, -1), which fails for n = 0.
+        bad = ~np.isfinite(a).all(axis=tuple(range(1, a.ndim)))
         if bad.any():
             raise MapperInputError(f"cgrs[{_first_bad(bad)}].{name}", "contains NaN or inf")
     for name, a in (("approach", va), ("baseline", vb)):
@@ -203,6 +204,13 @@ def validate_cgrs(cgrs: CGRs) -> tuple[np.ndarray, ...]:
     return p, va, vb, w, pr
 
 
+def unit_vector(v: np.ndarray) -> np.ndarray:
+    """``v / |v|`` for any finite non-zero ``v``: scaled by its largest component first, so
+    the norm neither overflows (components near 1e308) nor underflows (subnormals)."""
+    v = v / np.abs(v).max()
+    return v / np.linalg.norm(v)
+
+
 def _table_plane(table: float | np.ndarray | None) -> np.ndarray | None:
     """Plane (n, d) with n . x + d = 0 and n pointing to the free side, or None."""
     if table is None:
@@ -223,6 +231,16 @@ def _table_plane(table: float | np.ndarray | None) -> np.ndarray | None:
 # ---------------------------------------------------------------------- distance field
 
 
+# The distance field is a dense grid over the cloud's bounding box (8 bytes per cell), so its
+# memory grows with the cube of the extent: cap it (~540 MB) rather than let a stray far point
+# exhaust the host. A 2 m cube at the default 6 mm voxel needs about 41 M cells.
+MAX_GRID_CELLS = 1 << 26
+
+
+class GridTooLargeError(ValueError):
+    """The cloud's bounding box needs more than ``MAX_GRID_CELLS`` voxels."""
+
+
 class SceneDistanceField:
     """Narrow-band voxel distance field of a point cloud (see module docstring)."""
 
@@ -234,7 +252,14 @@ class SceneDistanceField:
             return
         pad = band_m + 2 * self.h
         self.origin = pts.min(axis=0) - pad
-        self.dims = np.ceil((pts.max(axis=0) + pad - self.origin) / self.h).astype(np.int64) + 1
+        # Sized in float first: an int64 cast of a huge extent wraps negative.
+        dims = np.ceil((pts.max(axis=0) + pad - self.origin) / self.h) + 1
+        if not np.prod(dims) <= MAX_GRID_CELLS:
+            extent = pts.max(axis=0) - pts.min(axis=0)
+            raise GridTooLargeError(
+                f"extent {np.round(extent, 3).tolist()} m needs {np.prod(dims):.3g} voxels of "
+                f"{self.h * 1000:g} mm (max {MAX_GRID_CELLS})")
+        self.dims = dims.astype(np.int64)
         vox = np.floor((pts - self.origin) / self.h).astype(np.int64)
         strides = np.array([self.dims[1] * self.dims[2], self.dims[2], 1], dtype=np.int64)
         flat = vox @ strides
@@ -412,9 +437,9 @@ def map_grasps(
         cgr_ok &= (w >= lo) & (w <= hi)
     if cons.approach_cone_axis is not None:
         axis = np.asarray(cons.approach_cone_axis, dtype=np.float64).ravel()
-        if axis.shape != (3,) or not np.isfinite(axis).all() or np.linalg.norm(axis) < 1e-9:
+        if axis.shape != (3,) or not np.isfinite(axis).all() or not np.abs(axis).max() > 0:
             raise MapperInputError("constraints.approach_cone_axis", "must be a non-zero 3-vector")
-        axis = axis / np.linalg.norm(axis)
+        axis = unit_vector(axis)
         cgr_ok &= va @ axis >= np.cos(cons.approach_cone_max_angle_rad) - 1e-12
     if cons.max_candidates is not None and cons.max_candidates < 0:
         raise MapperInputError("constraints.max_candidates", "must be >= 0")
@@ -432,14 +457,21 @@ def map_grasps(
         if plane is not None:
             cloud = cloud[cloud @ plane[:3] + plane[3] > opt.table_point_band_m]
         band = float(hand.sphere_radius_m.max()) - opt.collision_margin_m
-        field_ = SceneDistanceField(cloud.astype(np.float32), opt.voxel_size_m, max(band, 0.0))
+        try:
+            field_ = SceneDistanceField(cloud.astype(np.float32), opt.voxel_size_m,
+                                        max(band, 0.0))
+        except GridTooLargeError as exc:
+            raise MapperInputError("scene_cloud_m", str(exc)) from exc
     check_table = opt.check_collisions and plane is not None
     object_field = None
     if object_cloud_m is not None and len(object_cloud_m):
         obj = np.asarray(object_cloud_m, dtype=np.float32)
         if obj.ndim != 2 or obj.shape[1] != 3 or not np.isfinite(obj).all():
             raise MapperInputError("object_cloud_m", "expected finite points of shape [N, 3]")
-        object_field = SceneDistanceField(obj, opt.voxel_size_m, opt.surface_tolerance_m)
+        try:
+            object_field = SceneDistanceField(obj, opt.voxel_size_m, opt.surface_tolerance_m)
+        except GridTooLargeError as exc:
+            raise MapperInputError("object_cloud_m", str(exc)) from exc
     T_w_pcf = world_pcf(p, va, vb, w)
     radii = hand.sphere_radius_m.astype(np.float32)
     ranges = hand.width_ranges_m

@@ -39,6 +39,12 @@ from services.runtime.server import ServiceDefinition
 from services.taxonomy import feix_name
 
 _FLOATS = ("float32", "float64")
+# Largest per-axis extent (m) of the object and scene clouds. A tabletop arm reaches ~0.85 m
+# (Franka, UR5), so what it can act on fits in ~1.7 m; perception's default workspace is
+# 0.7 x 0.7 x 0.42 m. Beyond that the dense distance-field grid (cube of the extent) costs
+# more memory than the request is worth: a 2 m cube is ~41 M cells, ~330 MB.
+MAX_CLOUD_EXTENT_M = 2.0
+_INT32 = np.iinfo(np.int32)
 # The table-skimming depth for low objects (core.table_skim_options): off until validation
 # clutter says otherwise (docs/results/table_skim_depth.md).
 TABLE_SKIM = "off"
@@ -90,6 +96,29 @@ def decode_cgrs(msg: types_pb2.ContactGraspArray, field: str) -> CGRs:
                 probability=probs)
 
 
+def check_cloud_extent(points: np.ndarray, field: str) -> None:
+    """Refuse a cloud wider than ``MAX_CLOUD_EXTENT_M`` along any axis, naming ``field``."""
+    if len(points) == 0:
+        return
+    pts = np.asarray(points, dtype=np.float64)  # float32 max - min can overflow to inf
+    extent = pts.max(axis=0) - pts.min(axis=0)
+    if extent.max() > MAX_CLOUD_EXTENT_M:
+        raise InvalidArgumentError.single(
+            field, f"spans {np.array2string(extent, precision=3)} m (x, y, z); each axis must "
+            f"be <= {MAX_CLOUD_EXTENT_M} m (crop it to the robot's workspace)")
+
+
+def decode_instance_ids(msg: types_pb2.NdArray, field: str, n: int) -> np.ndarray:
+    ids = from_ndarray(msg, field, dtypes=("int32", "int64"), shape=(n,))
+    # Echoed into the int32 ContactGrasp.instance_id of each grasp.
+    bad = (ids < _INT32.min) | (ids > _INT32.max)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InvalidArgumentError.single(
+            field, f"[{i}] = {int(ids[i])} is outside int32 [{_INT32.min}, {_INT32.max}]")
+    return ids
+
+
 def decode_constraints(request: pb.MapRequest, model: HandModel) -> MapperConstraints:
     c = request.constraints
     wanted = [list(request.interface.grasp_types), list(c.grasp_types)]
@@ -118,7 +147,8 @@ def decode_constraints(request: pb.MapRequest, model: HandModel) -> MapperConstr
     angle = np.pi / 2
     if c.HasField("approach_cone_axis"):
         axis = vec3_to_array(c.approach_cone_axis)
-        if not np.isfinite(axis).all() or np.linalg.norm(axis) < 1e-9:
+        # Any finite non-zero scale is fine: the core normalises without overflow.
+        if not np.isfinite(axis).all() or not np.abs(axis).max() > 0:
             raise InvalidArgumentError.single("constraints.approach_cone_axis",
                                               "must be a non-zero finite vector")
         if not 0 < c.max_approach_angle_deg <= 180:
@@ -161,6 +191,16 @@ def encode_grasps(mapped: MappedGrasps, cgrs: CGRs,
     return out
 
 
+def wire_field(core_field: str, scene_field: str) -> str:
+    """The request path of a core input name (``cgrs[3].approach`` lives in the interface;
+    the clouds have their own wire fields)."""
+    head, sep, rest = core_field.partition("[")
+    wire = {"scene_cloud_m": scene_field, "object_cloud_m": "interface.object.points_m"}
+    if head in wire:
+        return wire[head] + sep + rest
+    return f"interface.{core_field}"
+
+
 def run_map(request: pb.MapRequest) -> pb.MapResponse:
     """Decode -> core -> encode; runs in a worker thread."""
     started = time.perf_counter()
@@ -170,15 +210,20 @@ def run_map(request: pb.MapRequest) -> pb.MapResponse:
     obj = request.interface.object
     object_points = from_ndarray(obj.points_m, "interface.object.points_m", dtypes=_FLOATS,
                                  shape=(None, 3))
+    check_cloud_extent(object_points, "interface.object.points_m")
     cgrs = decode_cgrs(request.interface.cgrs, "interface.cgrs")
     n = len(cgrs)
-    instance_ids = (from_ndarray(request.interface.cgrs.instance_ids,
-                                 "interface.cgrs.instance_ids", dtypes=("int32", "int64"),
-                                 shape=(n,))
+    instance_ids = (decode_instance_ids(request.interface.cgrs.instance_ids,
+                                        "interface.cgrs.instance_ids", n)
                     if is_set(request.interface.cgrs.instance_ids)
                     else np.full(n, obj.instance_id))
-    scene = (from_ndarray(request.scene_points_m, "scene_points_m", dtypes=_FLOATS,
-                          shape=(None, 3)) if is_set(request.scene_points_m) else object_points)
+    scene_field = "interface.object.points_m"  # absent scene = the object points
+    scene = object_points
+    if is_set(request.scene_points_m):
+        scene_field = "scene_points_m"
+        scene = from_ndarray(request.scene_points_m, scene_field, dtypes=_FLOATS,
+                             shape=(None, 3))
+        check_cloud_extent(scene, scene_field)
     table = request.table_z_m if request.HasField("table_z_m") else None
     if table is not None and not np.isfinite(table):
         raise InvalidArgumentError.single("table_z_m", "must be finite")
@@ -195,7 +240,7 @@ def run_map(request: pb.MapRequest) -> pb.MapResponse:
                             constraints=constraints, options=options,
                             object_cloud_m=object_points)
     except MapperInputError as exc:
-        raise InvalidArgumentError.single(f"interface.{exc.field}", exc.message) from exc
+        raise InvalidArgumentError.single(wire_field(exc.field, scene_field), exc.message) from exc
     mapped_at = time.perf_counter()
     grasps = encode_grasps(mapped, cgrs, instance_ids)
     response = pb.MapResponse(

@@ -14,6 +14,8 @@ from services.mapper.core import (
     MapperOptions,
     SceneDistanceField,
     table_skim_options,
+    unit_vector,
+    validate_cgrs,
 )
 from services.mapper.core import map_grasps as _map_grasps
 
@@ -192,6 +194,39 @@ def test_invalid_constraints_and_cloud() -> None:
         map_grasps(_cgrs(), hand, scene_cloud_m=np.array([[0, 0, 0], [np.nan, 0, 0.0]]))
     with pytest.raises(MapperInputError, match=r"^table"):
         map_grasps(_cgrs(), hand, table=np.array([0.0, 0.0, 0.0, 1.0]))
+
+
+def test_zero_cgrs_map_to_no_candidates() -> None:
+    cgrs = CGRs(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    assert all(len(a) == 0 for a in validate_cgrs(cgrs))
+    out = map_grasps(cgrs, load_hand("parallel"), scene_cloud_m=np.zeros((1, 3)), table=0.0,
+                     constraints=MapperConstraints(approach_cone_axis=np.array([0, 0, -1.0])))
+    assert len(out) == 0 and out.generated == 0
+
+
+@pytest.mark.parametrize("far", [50.0, 1e30])
+@pytest.mark.parametrize("kwarg", ["scene_cloud_m", "object_cloud_m"])
+def test_distance_field_grid_is_bounded(far: float, kwarg: str) -> None:
+    """A far-away point must be refused by name, not allocate a grid the cube of its span."""
+    cloud = np.array([[0.0, 0.0, 0.1], [far, far, far]])
+    with pytest.raises(MapperInputError) as exc:
+        map_grasps(_cgrs(), load_hand("parallel"), **{kwarg: cloud})
+    assert exc.value.field == kwarg
+    assert "voxels" in exc.value.message
+
+
+@pytest.mark.parametrize("scale", [1e308, 1.0, 1e-310])
+def test_unit_vector_any_scale(scale: float) -> None:
+    np.testing.assert_allclose(unit_vector(np.array([scale, -scale, 0.0])),
+                               [2**-0.5, -(2**-0.5), 0.0])
+
+
+def test_approach_cone_with_huge_axis_keeps_candidates() -> None:
+    hand = load_hand("parallel")
+    unit, huge = (map_grasps(_cgrs(), hand, constraints=MapperConstraints(
+        approach_cone_axis=np.array(axis), approach_cone_max_angle_rad=0.2))
+        for axis in ([0.0, 0.0, -1.0], [0.0, 1e300, -1e308]))
+    assert len(unit) > 0 and len(huge) == len(unit)
 
 
 def test_depth_offsets_keep_contacts_on_the_object() -> None:

@@ -1,13 +1,14 @@
-"""Mapper servicer shell: the table-skim knob is read from the environment and refused by name."""
+"""Mapper servicer shell: the table-skim knob is read from the environment and refused by name;
+bad wire input is refused naming its field, empty input yields an empty answer."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from adavlg.codecs import to_ndarray
+from adavlg.codecs import InvalidArgumentError, to_ndarray, vec3
 from adavlg.v1 import mapper_pb2
-from services.mapper.server import run_map, table_skim
+from services.mapper.server import MAX_CLOUD_EXTENT_M, run_map, table_skim
 
 
 def _low_object_request() -> mapper_pb2.MapRequest:
@@ -40,3 +41,85 @@ def test_table_skim_knob_refuses_an_unknown_mode(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setenv("ADAVLG_MAPPER_TABLE_SKIM", "sometimes")
     with pytest.raises(ValueError, match=r"ADAVLG_MAPPER_TABLE_SKIM.*off, fallback, all"):
         table_skim()
+
+
+@pytest.mark.parametrize("with_optional", [False, True])
+def test_zero_cgrs_yield_an_empty_response(with_optional: bool) -> None:
+    req = _low_object_request()
+    c = req.interface.cgrs
+    for name, shape in (("contact_points_m", (0, 3)), ("approaches", (0, 3)),
+                        ("baselines", (0, 3)), ("widths_m", (0,))):
+        getattr(c, name).CopyFrom(to_ndarray(np.zeros(shape), "float32"))
+    if with_optional:
+        c.contact_probabilities.CopyFrom(to_ndarray(np.zeros(0), "float32"))
+        c.instance_ids.CopyFrom(to_ndarray(np.zeros(0), "int64"))
+    resp = run_map(req)
+    assert not resp.grasps
+    assert resp.stats.generated == resp.stats.returned == 0
+
+
+@pytest.mark.parametrize("points", [[[50.0] * 3, [-50.0] * 3], [[0.0] * 3, [1e30, 0.0, 0.0]],
+                                    [[3e38] * 3, [-3e38] * 3]])
+@pytest.mark.parametrize("field", ["scene_points_m", "interface.object.points_m"])
+def test_clouds_wider_than_the_bound_are_refused_by_name(points: list, field: str) -> None:
+    req = _low_object_request()
+    target = req.scene_points_m if field == "scene_points_m" else req.interface.object.points_m
+    target.CopyFrom(to_ndarray(np.array(points), "float32"))
+    with pytest.raises(InvalidArgumentError) as err:
+        run_map(req)
+    assert err.value.violations[0].field == field
+    assert f"<= {MAX_CLOUD_EXTENT_M} m" in err.value.violations[0].description
+
+
+def test_cloud_just_inside_the_bound_is_mapped() -> None:
+    half = 0.49 * MAX_CLOUD_EXTENT_M
+    req = _low_object_request()
+    req.scene_points_m.CopyFrom(to_ndarray(np.array([[half] * 3, [-half, -half, 0.03]])))
+    assert run_map(req).stats.generated > 0
+
+
+@pytest.mark.parametrize("value", [2**31, 2**40, -(2**31) - 1])
+def test_instance_ids_outside_int32_are_refused_by_name(value: int) -> None:
+    req = _low_object_request()
+    req.interface.cgrs.instance_ids.CopyFrom(to_ndarray(np.array([value]), "int64"))
+    with pytest.raises(InvalidArgumentError) as err:
+        run_map(req)
+    assert err.value.violations[0].field == "interface.cgrs.instance_ids"
+    assert str(value) in err.value.violations[0].description
+
+
+def test_instance_ids_at_the_int32_limits_are_echoed() -> None:
+    req = _low_object_request()
+    req.interface.cgrs.instance_ids.CopyFrom(to_ndarray(np.array([2**31 - 1]), "int64"))
+    req.constraints.approach_cone_axis.CopyFrom(vec3(np.array([0.0, 0.0, -1.0])))
+    req.constraints.max_approach_angle_deg = 90
+    resp = run_map(req)
+    assert all(g.source.instance_id == 2**31 - 1 for g in resp.grasps)
+
+
+@pytest.mark.parametrize("scale", [1e308, 1e-310, 1e-12])
+def test_approach_cone_axis_works_at_any_scale(monkeypatch: pytest.MonkeyPatch,
+                                               scale: float) -> None:
+    """A finite non-zero axis means its direction: huge components must not overflow the norm
+    (every candidate silently rejected), tiny ones must not be refused."""
+    monkeypatch.setenv("ADAVLG_MAPPER_TABLE_SKIM", "fallback")  # so the request has grasps
+
+    def grasps(axis: np.ndarray) -> int:
+        req = _low_object_request()
+        req.constraints.approach_cone_axis.CopyFrom(vec3(axis))
+        req.constraints.max_approach_angle_deg = 10
+        return len(run_map(req).grasps)
+
+    unit = grasps(np.array([0.0, 0.0, -1.0]))
+    assert unit > 0
+    assert grasps(np.array([0.0, 0.0, -scale])) == unit
+    assert grasps(np.array([scale, scale, -scale])) == 0  # 55 deg off: outside the cone
+
+
+def test_zero_approach_cone_axis_is_refused_by_name() -> None:
+    req = _low_object_request()
+    req.constraints.approach_cone_axis.CopyFrom(vec3(np.zeros(3)))
+    req.constraints.max_approach_angle_deg = 90
+    with pytest.raises(InvalidArgumentError) as err:
+        run_map(req)
+    assert err.value.violations[0].field == "constraints.approach_cone_axis"
