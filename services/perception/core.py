@@ -15,7 +15,7 @@ from services.perception.cgr import (
     sample_antipodal_cgrs,
     sample_footprint_cgrs,
 )
-from services.perception.features import Backbone, ViewStack, feature_field
+from services.perception.features import Backbone, ViewStack, feature_field, view_features
 from services.perception.fusion import DEFAULT_WORKSPACE_M, FusedCloud, fuse_views
 from services.perception.instances import (
     DEFAULT_SEGMENTATION,
@@ -99,7 +99,7 @@ def perceive(views: list[RgbdView], backbone: Backbone | None,
     descriptors = np.zeros((n, 0), np.float32)
     stack = None
     if opts.compute_descriptors and backbone is not None:
-        feats = backbone(np.stack([v.rgb for v in views]))
+        feats = view_features(backbone, [v.rgb for v in views])
         stack = ViewStack.from_views(feats, [v.depth_m for v in views], [v.K for v in views],
                                      [v.T_world_camera for v in views])
         with torch.no_grad():

@@ -9,6 +9,7 @@ maps and averages with visibility weights. Everything is torch, differentiable i
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -26,6 +27,26 @@ class Backbone(Protocol):
     def __call__(self, rgb_uint8: np.ndarray) -> torch.Tensor:
         """[V, H, W, 3] uint8 -> [V, dim, h, w] float32, unit norm per pixel."""
         ...
+
+
+# Smallest side handed to a backbone: EfficientNet-Lite0's stride-16 stage fails below 16 px
+# (a kernel larger than its input) and patch-14 ViTs need 14; 32 leaves a margin for both.
+MIN_INPUT_PX = 32
+
+
+def _backbone_input(x: torch.Tensor, scale: float, min_px: int = MIN_INPUT_PX) -> torch.Tensor:
+    """[V, 3, H, W] resized by ``scale``, each side stretched up to at least ``min_px``.
+
+    Tiny images (a strip, an 8x8 time-of-flight sensor) would otherwise shrink below the
+    convolutions' kernels, or to zero pixels. Features are sampled in normalised image
+    coordinates, so stretching keeps them aligned with the pixels."""
+    h, w = x.shape[-2:]
+    size = (max(int(h * scale), min_px), max(int(w * scale), min_px))
+    if size == (int(h * scale), int(w * scale)):
+        # The usual case, unchanged: PyTorch samples by scale_factor, not by the size ratio.
+        return x if scale == 1.0 else F.interpolate(x, scale_factor=scale, mode="bilinear",
+                                                    align_corners=False)
+    return F.interpolate(x, size=size, mode="bilinear", align_corners=False)
 
 
 def _projection(in_dim: int, out_dim: int, seed: int = 0) -> torch.Tensor:
@@ -60,9 +81,7 @@ class EfficientNetLite0Backbone:
     @torch.no_grad()
     def __call__(self, rgb_uint8: np.ndarray) -> torch.Tensor:
         x = torch.from_numpy(np.ascontiguousarray(rgb_uint8)).permute(0, 3, 1, 2).float()
-        if self.input_scale != 1.0:
-            x = F.interpolate(x, scale_factor=self.input_scale, mode="bilinear",
-                              align_corners=False)
+        x = _backbone_input(x, self.input_scale)
         x = (x - 127.0) / 128.0  # the Lite models' preprocessing
         m = self.model
         y = m._swish(m._bn0(m._conv_stem(x)))
@@ -93,9 +112,7 @@ class TorchScriptBackbone:
     @torch.no_grad()
     def __call__(self, rgb_uint8: np.ndarray) -> torch.Tensor:
         x = torch.from_numpy(np.ascontiguousarray(rgb_uint8)).permute(0, 3, 1, 2).float() / 255
-        if self.input_scale != 1.0:
-            x = F.interpolate(x, scale_factor=self.input_scale, mode="bilinear",
-                              align_corners=False)
+        x = _backbone_input(x, self.input_scale)
         out = torch.einsum("vchw,cd->vdhw", F.normalize(self.module(x), dim=1), self.proj)
         return F.normalize(out, dim=1)
 
@@ -113,21 +130,53 @@ def make_backbone() -> Backbone:
                      "an existing TorchScript file")
 
 
+def view_features(backbone: Backbone, images: Sequence[np.ndarray]) -> list[torch.Tensor]:
+    """Backbone features per view, [D, h, w] each. Backbones take a stack, so views of one
+    size share a batch and views of different resolutions get their own."""
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for i, image in enumerate(images):
+        groups.setdefault(image.shape, []).append(i)
+    out: list[torch.Tensor] = [torch.empty(0)] * len(images)
+    for idx in groups.values():
+        feats = backbone(np.stack([images[i] for i in idx]))
+        for k, i in enumerate(idx):
+            out[i] = feats[k]
+    return out
+
+
 @dataclass
 class ViewStack:
-    """Everything the field needs about W, as tensors: features, depth, cameras."""
+    """Everything the field needs about W, as tensors: features, depth, cameras.
 
-    features: torch.Tensor  # [V, D, h, w]
-    depth_m: torch.Tensor  # [V, H, W], NaN = missing
+    Views may differ in resolution: depth and features are padded (NaN, zero) at the bottom
+    and right to the largest, and each view keeps its own sizes so projection and sampling
+    use only its own pixels."""
+
+    features: torch.Tensor  # [V, D, h, w], zero beyond each view's feature_hw
+    depth_m: torch.Tensor  # [V, H, W], NaN = missing or beyond the view's image_hw
     K: torch.Tensor  # [V, 3, 3]
     T_camera_world: torch.Tensor  # [V, 4, 4]
+    image_hw: torch.Tensor  # int64 [V, 2]: each view's depth/image height and width
+    feature_hw: torch.Tensor  # int64 [V, 2]: each view's feature map height and width
 
     @classmethod
-    def from_views(cls, features: torch.Tensor, depths_m: list[np.ndarray],
-                   Ks: list[np.ndarray], T_world_cameras: list[np.ndarray]) -> ViewStack:
+    def from_views(cls, features: torch.Tensor | Sequence[torch.Tensor],
+                   depths_m: list[np.ndarray], Ks: list[np.ndarray],
+                   T_world_cameras: list[np.ndarray]) -> ViewStack:
+        """``features``: [V, D, h, w], or one [D, h_i, w_i] per view (`view_features`)."""
+        feats = [f.float() for f in features]
         T_cw = np.stack([np.linalg.inv(T) for T in T_world_cameras])
-        return cls(features.float(), torch.from_numpy(np.stack(depths_m)).float(),
-                   torch.from_numpy(np.stack(Ks)).float(), torch.from_numpy(T_cw).float())
+        image_hw = torch.tensor([d.shape for d in depths_m], dtype=torch.int64)
+        feature_hw = torch.tensor([tuple(f.shape[-2:]) for f in feats], dtype=torch.int64)
+        H, W = image_hw.max(dim=0).values.tolist()
+        h, w = feature_hw.max(dim=0).values.tolist()
+        depth = torch.full((len(depths_m), H, W), float("nan"))
+        fmap = feats[0].new_zeros((len(feats), feats[0].shape[0], h, w))
+        for i, (d, f) in enumerate(zip(depths_m, feats, strict=True)):
+            depth[i, :d.shape[0], :d.shape[1]] = torch.from_numpy(np.asarray(d)).float()
+            fmap[i, :, :f.shape[-2], :f.shape[-1]] = f
+        return cls(fmap, depth, torch.from_numpy(np.stack(Ks)).float(),
+                   torch.from_numpy(T_cw).float(), image_hw, feature_hw)
 
 
 def feature_field(points_m: torch.Tensor, views: ViewStack, depth_tolerance_m: float = 0.01,
@@ -146,11 +195,15 @@ def feature_field(points_m: torch.Tensor, views: ViewStack, depth_tolerance_m: f
     zs = z.clamp(min=1e-6)
     u = views.K[:, None, 0, 0] * cam[..., 0] / zs + views.K[:, None, 0, 2]
     v = views.K[:, None, 1, 1] * cam[..., 1] / zs + views.K[:, None, 1, 2]
-    # Normalised coords of pixel centres for grid_sample (align_corners=False).
-    gx = (u + 0.5) / W * 2 - 1
-    gy = (v + 0.5) / H * 2 - 1
+    # Pixel centres as fractions of each view's own image, then normalised coords of its part
+    # of the padded feature map for grid_sample (align_corners=False; 1.0 when unpadded).
+    fx = (u + 0.5) / views.image_hw[:, None, 1].to(u.dtype)
+    fy = (v + 0.5) / views.image_hw[:, None, 0].to(v.dtype)
+    h, w = views.features.shape[-2:]
+    gx = fx * (views.feature_hw[:, None, 1] / w).to(u.dtype) * 2 - 1
+    gy = fy * (views.feature_hw[:, None, 0] / h).to(v.dtype) * 2 - 1
     grid = torch.stack([gx, gy], dim=-1)[:, :, None]  # [V, N, 1, 2]
-    inside = (z > 1e-3) & (gx > -1) & (gx < 1) & (gy > -1) & (gy < 1)
+    inside = (z > 1e-3) & (fx > 0) & (fx < 1) & (fy > 0) & (fy < 1)
     ui = u.detach().round().long().clamp(0, W - 1)
     vi = v.detach().round().long().clamp(0, H - 1)
     observed = views.depth_m[torch.arange(V)[:, None], vi, ui]  # [V, N]

@@ -160,12 +160,9 @@ def segment_instances(points: np.ndarray, is_table: np.ndarray, plane: Plane | N
 
 def lift_masks(points: np.ndarray, views: list[RgbdView], depth_tolerance_m: float = 0.01,
                ) -> np.ndarray:
-    """Per-point instance id by majority vote of the client masks of the views that see it."""
-    ids = [v.instance_mask for v in views if v.instance_mask is not None]
-    if not ids:
-        return np.zeros(len(points), np.int32)
-    max_id = int(max(int(m.max()) for m in ids))
-    votes = np.zeros((len(points), max_id + 1), np.int32)
+    """Per-point instance id by majority vote of the client masks of the views that see it
+    (ties to the smaller id; points no mask sees get 0)."""
+    seen_points, labels = [], []
     for v in views:
         if v.instance_mask is None:
             continue
@@ -180,5 +177,18 @@ def lift_masks(points: np.ndarray, views: list[RgbdView], depth_tolerance_m: flo
         idx = np.flatnonzero(ok)
         seen = np.abs(v.depth_m[r[idx], u[idx]] - z[idx]) < depth_tolerance_m
         idx = idx[seen]
-        np.add.at(votes, (idx, v.instance_mask[r[idx], u[idx]].astype(np.int64)), 1)
-    return np.argmax(votes, axis=1).astype(np.int32)
+        seen_points.append(idx)
+        labels.append(v.instance_mask[r[idx], u[idx]].astype(np.int64))
+    ids = np.zeros(len(points), np.int32)
+    if not seen_points or not sum(map(len, seen_points)):
+        return ids
+    # Sparse votes, one count per distinct (point, label) pair: a dense [N, max_id + 1] table
+    # costs gigabytes for a single large label id.
+    point, label = np.concatenate(seen_points), np.concatenate(labels)
+    span = int(label.max()) + 1
+    pairs, votes = np.unique(point * span + label, return_counts=True)
+    point, label = np.divmod(pairs, span)
+    order = np.lexsort((label, -votes, point))  # per point: most votes, then smallest id
+    first = order[np.r_[True, point[order[1:]] != point[order[:-1]]]]
+    ids[point[first]] = label[first]
+    return ids

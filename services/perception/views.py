@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,18 +29,37 @@ class RgbdView:
         return self.depth_m.shape  # type: ignore[return-value]
 
 
+def _decode_encoded(data: bytes, field: str, width: int, height: int) -> np.ndarray:
+    """PNG/JPEG bytes -> uint8 [H, W, 3], refused before any pixel is decoded unless the header
+    says width x height: a few kB can declare gigapixels (a decompression bomb)."""
+    try:
+        with warnings.catch_warnings():
+            # Pillow warns above ~89 Mpx and raises above twice that; either way the image
+            # cannot match a depth map that fits in a request, so both are refusals.
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            img = Image.open(io.BytesIO(data))  # reads the header only
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise InvalidArgumentError.single(
+            field, f"image header declares over {Image.MAX_IMAGE_PIXELS} pixels, intrinsics "
+            f"say {width}x{height}") from exc
+    except (UnidentifiedImageError, OSError, ValueError) as exc:
+        raise InvalidArgumentError.single(field, f"not a PNG/JPEG image: {exc}") from exc
+    if img.size != (width, height):
+        raise InvalidArgumentError.single(
+            field, f"image is {img.size[0]}x{img.size[1]}, intrinsics say {width}x{height}")
+    try:
+        return np.asarray(img.convert("RGB"))
+    except (OSError, ValueError) as exc:  # truncated or corrupt pixel data
+        raise InvalidArgumentError.single(field, f"not a PNG/JPEG image: {exc}") from exc
+
+
 def decode_color(msg: types_pb2.ColorImage, field: str, width: int, height: int) -> np.ndarray:
     kind = msg.WhichOneof("image")
     if kind is None:
         # Colour is optional for geometry; features then see a grey image.
         return np.full((height, width, 3), 128, np.uint8)
     if kind == "encoded":
-        try:
-            img = Image.open(io.BytesIO(msg.encoded))
-            rgb = np.asarray(img.convert("RGB"))
-        except (UnidentifiedImageError, OSError, ValueError) as exc:
-            raise InvalidArgumentError.single(f"{field}.encoded",
-                                              f"not a PNG/JPEG image: {exc}") from exc
+        rgb = _decode_encoded(msg.encoded, f"{field}.encoded", width, height)
     else:
         rgb = from_ndarray(msg.rgb, f"{field}.rgb", dtypes=("uint8",), shape=(None, None, 3))
     if rgb.shape[:2] != (height, width):
