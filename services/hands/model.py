@@ -25,6 +25,7 @@ tables.npz keys (all plain arrays; load with ``allow_pickle=False``):
 from __future__ import annotations
 
 import hashlib
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,6 +52,10 @@ from services.hands.spec import (
 
 TABLE_FORMAT_VERSION = 1
 GRID_STEP_M = 0.001
+# Geometry budgets (built-in hands use < 4k samples, < 100 spheres): the mapper tests every
+# sample and sphere per candidate, and the sphere table is [types, widths, spheres, 3].
+MAX_SURFACE_SAMPLES = 100_000
+MAX_COLLISION_SPHERES = 2_000
 
 
 @dataclass
@@ -277,14 +282,39 @@ class HandModel:
 # ---------------------------------------------------------------------- loading
 
 
+def _surface_sample_estimate(prims: list, spacing_m: float) -> float:
+    """About how many surface samples ``surface_samples`` makes (checked before it allocates)."""
+    total = 0.0
+    for p in prims:
+        if p.kind == "capsule":
+            r, length = p.size
+            total += (2 * np.pi * r * length + 4 * np.pi * r * r) / spacing_m**2 + 16
+        else:
+            ex, ey, ez = (np.asarray(p.size) / spacing_m) + 2
+            total += 2 * (ex * ey + ey * ez + ex * ez)
+    return total
+
+
 def _geometry(spec: HandSpec, urdf: UrdfInfo) -> tuple[list[str], tuple[np.ndarray, ...]]:
     prims = list(urdf.collisions)
+    estimate = _surface_sample_estimate(prims, spec.surface_spacing_m)
+    if estimate > MAX_SURFACE_SAMPLES:
+        raise HandSpecError(
+            f"urdf: the collision geometry needs ~{int(estimate)} surface samples at "
+            f"spec.surface_spacing_m = {spec.surface_spacing_m} (limit {MAX_SURFACE_SAMPLES}); "
+            "raise surface_spacing_m or simplify the geometry"
+        )
     links = sorted({p.link for p in prims}, key=urdf.links.index)
     spheres = (
         list(spec.collision_spheres)
         if spec.collision_spheres is not None
         else spheres_from_primitives(prims)
     )
+    if len(spheres) > MAX_COLLISION_SPHERES:
+        raise HandSpecError(
+            f"urdf: the collision geometry needs {len(spheres)} collision spheres (limit "
+            f"{MAX_COLLISION_SPHERES}); simplify it or list spec.collision_spheres"
+        )
     links = links + sorted({s.link for s in spheres} - set(links), key=urdf.links.index)
     s_centre = np.array([s.centre_m for s in spheres], dtype=float).reshape(-1, 3)
     s_radius = np.array([s.radius_m for s in spheres], dtype=float)
@@ -296,9 +326,21 @@ def _geometry(spec: HandSpec, urdf: UrdfInfo) -> tuple[list[str], tuple[np.ndarr
 
 
 def load_tables(path: Path, model: HandModel) -> LookupTables | None:
-    """Load tables.npz if present and built from this exact URDF + spec, else None."""
+    """Load tables.npz if present and built from this exact URDF + spec, else None.
+
+    An unreadable file (truncated, not a zip, missing arrays) is a HandSpecError naming it."""
     if not path.exists():
         return None
+    try:
+        return _read_tables(path, model)
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+        raise HandSpecError(
+            f"{path.name}: unreadable in {path.parent} ({type(exc).__name__}: {exc}); rebuild "
+            f"it with `python -m services.hands build {model.name}`"
+        ) from exc
+
+
+def _read_tables(path: Path, model: HandModel) -> LookupTables | None:
     with np.load(path, allow_pickle=False) as z:
         if int(z["format_version"]) != TABLE_FORMAT_VERSION:
             return None
@@ -326,8 +368,15 @@ def load_hand_dir(directory: Path, with_tables: bool = True) -> HandModel:
     for p in (urdf_path, spec_path):
         if not p.exists():
             raise HandSpecError(f"{p.name}: not found in {directory}")
-    urdf_text, spec_text = urdf_path.read_text(), spec_path.read_text()
-    return model_from_text(urdf_text, spec_text, directory, with_tables)
+    return model_from_text(read_text(urdf_path), read_text(spec_path), directory, with_tables)
+
+
+def read_text(path: Path) -> str:
+    """A hand file's UTF-8 text; undecodable bytes are a HandSpecError naming the file."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise HandSpecError(f"{Path(path).name}: not UTF-8 text ({exc})") from exc
 
 
 def model_from_text(
@@ -335,7 +384,12 @@ def model_from_text(
 ) -> HandModel:
     urdf = parse_urdf(urdf_text)
     spec = parse_spec(spec_text, urdf)
-    kin = build_kinematics(urdf_text, spec.base_link)
+    try:
+        kin = build_kinematics(urdf_text, spec.base_link)
+    except Exception as exc:
+        # parse_urdf validates what this package reads; pytorch-kinematics also parses
+        # elements it ignores (inertials, visuals, dynamics), so its failures name the URDF.
+        raise HandSpecError(f"urdf: pytorch-kinematics cannot build the chain ({exc})") from exc
     names = kin.joint_names
     A, b = coupling_matrix(spec, names)
     lo, hi = joint_limits(urdf, names)

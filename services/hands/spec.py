@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from services.taxonomy import FEIX
+
 
 class HandSpecError(ValueError):
     """Raised when a hand URDF or spec is invalid; the message starts with the field path."""
@@ -127,6 +129,11 @@ class HandSpec:
 # --------------------------------------------------------------------------- URDF parsing
 
 
+# Bound on every collision size, radius and geometry offset: a hand fits in 1 m, and the
+# surface samples and collision spheres derived from larger geometry exhaust memory.
+MAX_GEOMETRY_M = 1.0
+
+
 def _floats(text: str | None, n: int, where: str) -> tuple[float, ...]:
     if text is None:
         return (0.0,) * n
@@ -136,7 +143,31 @@ def _floats(text: str | None, n: int, where: str) -> tuple[float, ...]:
         raise HandSpecError(f"{where}: expected {n} numbers, got {text!r}") from exc
     if len(vals) != n:
         raise HandSpecError(f"{where}: expected {n} numbers, got {text!r}")
+    if not all(np.isfinite(vals)):
+        raise HandSpecError(f"{where}: expected {n} finite numbers, got {text!r}")
     return vals
+
+
+def _attr_float(el: ET.Element, attr: str, where: str, default: str | None = None) -> float:
+    """A finite float attribute; a missing one is ``default`` or an error."""
+    text = el.get(attr, default)
+    if text is None:
+        raise HandSpecError(f"{where}.{attr}: required")
+    try:
+        val = float(text)
+    except ValueError as exc:
+        raise HandSpecError(f"{where}.{attr}: expected a number, got {text!r}") from exc
+    if not np.isfinite(val):
+        raise HandSpecError(f"{where}.{attr}: must be finite, got {text!r}")
+    return val
+
+
+def _size(val: float, where: str, allow_zero: bool = False) -> float:
+    if val < 0 or (val == 0 and not allow_zero):
+        raise HandSpecError(f"{where}: must be {'>=' if allow_zero else '>'} 0, got {val}")
+    if val > MAX_GEOMETRY_M:
+        raise HandSpecError(f"{where}: {val} m exceeds the {MAX_GEOMETRY_M} m bound on hand size")
+    return val
 
 
 def rpy_to_matrix(rpy: tuple[float, ...]) -> np.ndarray:
@@ -152,65 +183,217 @@ def rpy_to_matrix(rpy: tuple[float, ...]) -> np.ndarray:
     )
 
 
+def _link_names(root: ET.Element) -> list[str]:
+    links: list[str] = []
+    for i, lk in enumerate(root.findall("link")):
+        name = lk.get("name", "")
+        if not name:
+            raise HandSpecError(f"urdf: link #{i} has no name")
+        if name in links:
+            raise HandSpecError(f"urdf: duplicate link name '{name}'")
+        links.append(name)
+    return links
+
+
+def _parse_joint(j: ET.Element, index: int, links: list[str]) -> UrdfJoint:
+    name = j.get("name", "")
+    if not name:
+        raise HandSpecError(f"urdf: joint #{index} has no name")
+    where = f"urdf: joint '{name}'"
+    jtype = j.get("type", "")
+    lo, hi = -np.inf, np.inf
+    if jtype in ("revolute", "prismatic"):
+        limit = j.find("limit")
+        if limit is None:
+            raise HandSpecError(f"urdf.joint[{name}].limit: required for {jtype} joints")
+        lo = _attr_float(limit, "lower", f"urdf.joint[{name}].limit")
+        hi = _attr_float(limit, "upper", f"urdf.joint[{name}].limit")
+        if lo > hi:
+            raise HandSpecError(f"urdf.joint[{name}].limit: invalid [{lo}, {hi}]")
+    limit = j.find("limit")
+    if limit is not None:  # pytorch-kinematics parses these too
+        for attr in ("effort", "velocity"):
+            if limit.get(attr) is not None:
+                _attr_float(limit, attr, f"urdf.joint[{name}].limit")
+    origin = j.find("origin")
+    if origin is not None:
+        _floats(origin.get("xyz"), 3, f"urdf.joint[{name}].origin.xyz")
+        _floats(origin.get("rpy"), 3, f"urdf.joint[{name}].origin.rpy")
+    axis = j.find("axis")
+    if axis is not None and axis.get("xyz") is not None:
+        xyz = _floats(axis.get("xyz"), 3, f"urdf.joint[{name}].axis.xyz")
+        if not np.linalg.norm(xyz) > 1e-9:
+            raise HandSpecError(f"urdf.joint[{name}].axis.xyz: must be a non-zero vector")
+    ends = {}
+    for tag in ("parent", "child"):
+        el = j.find(tag)
+        if el is None:
+            raise HandSpecError(f"urdf.joint[{name}]: needs <parent> and <child>")
+        link = el.get("link", "")
+        if link not in links:
+            raise HandSpecError(f"{where} {tag} link '{link}' does not exist")
+        ends[tag] = link
+    return UrdfJoint(name, jtype, ends["parent"], ends["child"], lo, hi)
+
+
+def _check_tree(links: list[str], joints: dict[str, UrdfJoint]) -> None:
+    """The links must form one tree: pytorch-kinematics recurses forever on a cycle and
+    silently drops (or roots the chain at) a second root."""
+    parent_joint: dict[str, str] = {}
+    children: dict[str, list[str]] = {lk: [] for lk in links}
+    for j in joints.values():
+        if j.child in parent_joint:
+            raise HandSpecError(
+                f"urdf: link '{j.child}' is the child of both joints '{parent_joint[j.child]}' "
+                f"and '{j.name}'"
+            )
+        parent_joint[j.child] = j.name
+        children[j.parent].append(j.child)
+    roots = [lk for lk in links if lk not in parent_joint]
+    if len(roots) != 1:
+        found = f"found {roots}" if roots else "found none (kinematic cycle)"
+        raise HandSpecError(
+            f"urdf: need exactly one root link (a link that is no joint's child), {found}"
+        )
+    seen, stack = {roots[0]}, [roots[0]]
+    while stack:
+        for c in children[stack.pop()]:
+            if c not in seen:
+                seen.add(c)
+                stack.append(c)
+    cyclic = [lk for lk in links if lk not in seen]
+    if cyclic:
+        raise HandSpecError(f"urdf: kinematic cycle through links {cyclic}")
+
+
+def _parse_collision(col: ET.Element, lname: str, where: str) -> CollisionPrimitive:
+    origin = col.find("origin")
+    xyz = _floats(origin.get("xyz") if origin is not None else None, 3, where + ".xyz")
+    rpy = _floats(origin.get("rpy") if origin is not None else None, 3, where + ".rpy")
+    if np.linalg.norm(xyz) > MAX_GEOMETRY_M:
+        raise HandSpecError(f"{where}.xyz: offset exceeds the {MAX_GEOMETRY_M} m bound")
+    T = np.eye(4)
+    T[:3, :3] = rpy_to_matrix(rpy)
+    T[:3, 3] = xyz
+    geom = col.find("geometry")
+    if geom is None or len(geom) == 0:
+        raise HandSpecError(f"{where}.geometry: missing")
+    g = geom[0]
+    if g.tag == "box":
+        size = _floats(g.get("size"), 3, where + ".box.size")
+        for k, v in enumerate(size):
+            _size(v, f"{where}.box.size[{k}]")
+        return CollisionPrimitive(lname, "box", size, T)
+    if g.tag == "capsule":
+        r = _size(_attr_float(g, "radius", where + ".capsule"), where + ".capsule.radius")
+        length = _attr_float(g, "length", where + ".capsule")
+        _size(length, where + ".capsule.length", allow_zero=True)
+        return CollisionPrimitive(lname, "capsule", (r, length), T)
+    if g.tag == "sphere":
+        r = _size(_attr_float(g, "radius", where + ".sphere"), where + ".sphere.radius")
+        return CollisionPrimitive(lname, "capsule", (r, 0.0), T)
+    raise HandSpecError(
+        f"{where}.geometry: only box, capsule and sphere are supported (got <{g.tag}>)"
+    )
+
+
 def parse_urdf(urdf_text: str) -> UrdfInfo:
-    """Parse links, joints (with limits) and box/capsule collision primitives."""
+    """Parse and validate links, joints (with limits) and box/capsule collision primitives,
+    before anything else (pytorch-kinematics, the geometry) sees the URDF."""
     try:
         root = ET.fromstring(urdf_text.encode())
     except ET.ParseError as exc:
         raise HandSpecError(f"urdf: not valid XML ({exc})") from exc
     if root.tag != "robot":
         raise HandSpecError("urdf: root element must be <robot>")
-    links = [lk.get("name", "") for lk in root.findall("link")]
+    links = _link_names(root)
     joints: dict[str, UrdfJoint] = {}
-    for j in root.findall("joint"):
-        name = j.get("name", "")
-        jtype = j.get("type", "")
-        limit = j.find("limit")
-        lo, hi = -np.inf, np.inf
-        if jtype in ("revolute", "prismatic"):
-            if limit is None:
-                raise HandSpecError(f"urdf.joint[{name}].limit: required for {jtype} joints")
-            lo, hi = float(limit.get("lower", "nan")), float(limit.get("upper", "nan"))
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
-                raise HandSpecError(f"urdf.joint[{name}].limit: invalid [{lo}, {hi}]")
-        parent, child = j.find("parent"), j.find("child")
-        if parent is None or child is None:
-            raise HandSpecError(f"urdf.joint[{name}]: needs <parent> and <child>")
-        joints[name] = UrdfJoint(name, jtype, parent.get("link", ""), child.get("link", ""), lo, hi)
-    collisions: list[CollisionPrimitive] = []
-    for lk in root.findall("link"):
-        lname = lk.get("name", "")
-        for i, col in enumerate(lk.findall("collision")):
-            where = f"urdf.link[{lname}].collision[{i}]"
-            origin = col.find("origin")
-            xyz = _floats(origin.get("xyz") if origin is not None else None, 3, where + ".xyz")
-            rpy = _floats(origin.get("rpy") if origin is not None else None, 3, where + ".rpy")
-            T = np.eye(4)
-            T[:3, :3] = rpy_to_matrix(rpy)
-            T[:3, 3] = xyz
-            geom = col.find("geometry")
-            if geom is None or len(geom) == 0:
-                raise HandSpecError(f"{where}.geometry: missing")
-            g = geom[0]
-            if g.tag == "box":
-                size = _floats(g.get("size"), 3, where + ".box.size")
-                collisions.append(CollisionPrimitive(lname, "box", size, T))
-            elif g.tag == "capsule":
-                size = (float(g.get("radius", "nan")), float(g.get("length", "nan")))
-                if not all(np.isfinite(size)) or min(size) < 0:
-                    raise HandSpecError(f"{where}.capsule: radius/length must be >= 0")
-                collisions.append(CollisionPrimitive(lname, "capsule", size, T))
-            elif g.tag == "sphere":
-                r = float(g.get("radius", "nan"))
-                collisions.append(CollisionPrimitive(lname, "capsule", (r, 0.0), T))
-            else:
-                raise HandSpecError(
-                    f"{where}.geometry: only box, capsule and sphere are supported (got <{g.tag}>)"
-                )
+    for i, j in enumerate(root.findall("joint")):
+        joint = _parse_joint(j, i, links)
+        if joint.name in joints:
+            raise HandSpecError(f"urdf: duplicate joint name '{joint.name}'")
+        joints[joint.name] = joint
+    if links:
+        _check_tree(links, joints)
+    collisions = [
+        _parse_collision(col, lk.get("name", ""), f"urdf.link[{lk.get('name', '')}].collision[{i}]")
+        for lk in root.findall("link")
+        for i, col in enumerate(lk.findall("collision"))
+    ]
     return UrdfInfo(links, joints, collisions)
 
 
 # --------------------------------------------------------------------------- spec parsing
+
+
+# Known keys per spec mapping: an unknown key is refused so that a typo (``contstraints``)
+# cannot silently drop what it was meant to set.
+SPEC_KEYS = frozenset({
+    "name", "description", "base_link", "frame_convention", "approach_axis", "actuated_joints",
+    "couplings", "grasp_types", "collision_spheres", "surface_spacing_m",
+})
+COUPLING_KEYS = frozenset({"follower", "leader", "ratio", "offset"})
+GRASP_TYPE_KEYS = frozenset({
+    "name", "feix_id", "description", "width_range_m", "open_config", "init_config",
+    "constraints", "contact_points", "contact_links", "approach_axis",
+})
+CONSTRAINT_KEYS = frozenset({"fixed", "equal"})
+EQUALITY_KEYS = frozenset({"joints", "coeffs", "value"})
+CONTACT_SIDES_KEYS = frozenset({"side_a", "side_b"})
+CONTACT_KEYS = frozenset({"link", "xyz_m", "radius_m", "normal"})
+SPHERE_KEYS = frozenset({"link", "centre_m", "radius_m"})
+
+# Widest grasp a hand may declare: the tables hold one row per millimetre of every type's
+# range, and no hand this system drives opens wider than half a metre.
+MAX_WIDTH_M = 0.5
+# Narrowest width range: the mapper accepts a width w for [min, max] only when
+# w <= max - opening_margin_m (MapperOptions.opening_margin_m, 0.01 m), so a narrower range
+# could never be used. Kept here (not imported) so hands do not depend on the mapper.
+MIN_WIDTH_SPAN_M = 0.01
+FEIX_IDS = frozenset({0, *FEIX})  # 0 = a hand-specific type outside the taxonomy
+
+
+def _keys(d: dict, known: frozenset[str], where: str) -> None:
+    unknown = sorted(str(k) for k in d if k not in known)
+    if unknown:
+        raise HandSpecError(f"{where}: unknown key(s) {unknown} (known: {sorted(known)})")
+
+
+def _mapping(v: Any, where: str, known: frozenset[str] | None = None) -> dict:
+    if not isinstance(v, dict):
+        raise HandSpecError(f"{where}: expected a mapping, got {type(v).__name__}")
+    if known is not None:
+        _keys(v, known, where)
+    return v
+
+
+def _list(v: Any, where: str) -> list:
+    """A list; a missing or null value is an empty one."""
+    if v is None:
+        return []
+    if not isinstance(v, list):
+        raise HandSpecError(f"{where}: expected a list, got {type(v).__name__}")
+    return v
+
+
+def _name(v: Any, where: str) -> str:
+    # YAML turns ``name: 12`` into an int (kept as "12"); null, lists, mappings and booleans
+    # are never meant as a name ("None", "['a']", "True").
+    if isinstance(v, bool) or not isinstance(v, (str, int)):
+        raise HandSpecError(f"{where}: expected a string, got {v!r}")
+    text = str(v)
+    if not text:
+        raise HandSpecError(f"{where}: must not be empty")
+    return text
+
+
+def _feix_id(v: Any, where: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v not in FEIX_IDS:
+        raise HandSpecError(
+            f"{where}: expected an integer Feix taxonomy number in [1, {max(FEIX)}] "
+            f"(or 0 for a hand-specific type), got {v!r}"
+        )
+    return v
 
 
 def _req(d: Any, key: str, where: str) -> Any:
@@ -265,6 +448,7 @@ def _contacts(items: Any, where: str, links: set[str]) -> tuple[ContactPoint, ..
     out = []
     for i, c in enumerate(items):
         w = f"{where}[{i}]"
+        _mapping(c, w, CONTACT_KEYS)
         link = str(_req(c, "link", w))
         if link not in links:
             raise HandSpecError(f"{w}.link: link '{link}' not in URDF")
@@ -290,13 +474,14 @@ def parse_spec(spec_text: str, urdf: UrdfInfo) -> HandSpec:
         raise HandSpecError(f"spec: not valid YAML ({exc})") from exc
     if not isinstance(raw, dict):
         raise HandSpecError("spec: top level must be a mapping")
+    _keys(raw, SPEC_KEYS, "spec")
     links = set(urdf.links)
     movable = {n for n, j in urdf.joints.items() if j.joint_type in ("revolute", "prismatic")}
     for n, j in urdf.joints.items():
         if j.joint_type not in ("revolute", "prismatic", "fixed"):
             raise HandSpecError(f"urdf.joint[{n}].type: '{j.joint_type}' unsupported")
 
-    name = str(_req(raw, "name", "spec"))
+    name = _name(_req(raw, "name", "spec"), "spec.name")
     base_link = str(_req(raw, "base_link", "spec"))
     if base_link not in links:
         raise HandSpecError(f"spec.base_link: link '{base_link}' not in URDF")
@@ -314,10 +499,44 @@ def parse_spec(spec_text: str, urdf: UrdfInfo) -> HandSpec:
     if len(set(actuated)) != len(actuated):
         raise HandSpecError("spec.actuated_joints: duplicate joint names")
 
+    couplings = _couplings(raw.get("couplings"), urdf, actuated, movable)
+    types_raw = _req(raw, "grasp_types", "spec")
+    if not isinstance(types_raw, list) or not types_raw:
+        raise HandSpecError("spec.grasp_types: expected a non-empty list")
+    grasp_types = []
+    seen: set[str] = set()
+    for i, t in enumerate(types_raw):
+        gt = _grasp_type(t, f"spec.grasp_types[{i}]", links, actuated)
+        if gt.name in seen:
+            raise HandSpecError(f"spec.grasp_types[{i}].name: duplicate grasp type '{gt.name}'")
+        seen.add(gt.name)
+        grasp_types.append(gt)
+
+    spacing = _float(raw.get("surface_spacing_m", 0.005), "spec.surface_spacing_m")
+    if not 0.001 <= spacing <= 0.05:
+        raise HandSpecError("spec.surface_spacing_m: must lie in [0.001, 0.05]")
+    return HandSpec(
+        name=name,
+        description=str(raw.get("description", "")),
+        base_link=base_link,
+        frame_convention=str(raw.get("frame_convention", "")),
+        approach_axis=approach,
+        actuated_joints=actuated,
+        couplings=couplings,
+        grasp_types=tuple(grasp_types),
+        collision_spheres=_spheres(raw.get("collision_spheres"), links),
+        surface_spacing_m=spacing,
+    )
+
+
+def _couplings(
+    items: Any, urdf: UrdfInfo, actuated: tuple[str, ...], movable: set[str]
+) -> tuple[Coupling, ...]:
     couplings = []
     followers: set[str] = set()
-    for i, c in enumerate(raw.get("couplings") or []):
+    for i, c in enumerate(_list(items, "spec.couplings")):
         w = f"spec.couplings[{i}]"
+        _mapping(c, w, COUPLING_KEYS)
         fol, lead = str(_req(c, "follower", w)), str(_req(c, "leader", w))
         for key, jn in (("follower", fol), ("leader", lead)):
             if jn not in urdf.joints:
@@ -342,102 +561,110 @@ def parse_spec(spec_text: str, urdf: UrdfInfo) -> HandSpec:
         raise HandSpecError(
             f"spec.couplings: joint '{undriven[0]}' is neither actuated nor coupled"
         )
+    return tuple(couplings)
 
-    types_raw = _req(raw, "grasp_types", "spec")
-    if not isinstance(types_raw, list) or not types_raw:
-        raise HandSpecError("spec.grasp_types: expected a non-empty list")
-    grasp_types = []
-    seen: set[str] = set()
-    for i, t in enumerate(types_raw):
-        w = f"spec.grasp_types[{i}]"
-        tname = str(_req(t, "name", w))
-        if tname in seen:
-            raise HandSpecError(f"{w}.name: duplicate grasp type '{tname}'")
-        seen.add(tname)
-        rng = _req(t, "width_range_m", w)
-        if not isinstance(rng, list) or len(rng) != 2:
-            raise HandSpecError(f"{w}.width_range_m: expected [min, max]")
-        wmin = _float(rng[0], w + ".width_range_m[0]")
-        wmax = _float(rng[1], w + ".width_range_m[1]")
-        if not 0.0 <= wmin < wmax:
-            raise HandSpecError(f"{w}.width_range_m: need 0 <= min < max, got {rng}")
-        cons = t.get("constraints") or {}
-        fixed = tuple(str(j) for j in (cons.get("fixed") or []))
-        for k, j in enumerate(fixed):
+
+def _width_range(rng: Any, w: str) -> tuple[float, float]:
+    if not isinstance(rng, list) or len(rng) != 2:
+        raise HandSpecError(f"{w}.width_range_m: expected [min, max]")
+    wmin = _float(rng[0], w + ".width_range_m[0]")
+    wmax = _float(rng[1], w + ".width_range_m[1]")
+    if not 0.0 <= wmin < wmax:
+        raise HandSpecError(f"{w}.width_range_m: need 0 <= min < max, got {rng}")
+    if wmax > MAX_WIDTH_M:
+        raise HandSpecError(f"{w}.width_range_m: max {wmax} m exceeds {MAX_WIDTH_M} m")
+    if wmax - wmin < MIN_WIDTH_SPAN_M:
+        raise HandSpecError(
+            f"{w}.width_range_m: {rng} spans less than {MIN_WIDTH_SPAN_M} m, the mapper's "
+            "opening margin, so no grasp could use it"
+        )
+    return wmin, wmax
+
+
+def _constraints(
+    raw: Any, w: str, actuated: tuple[str, ...]
+) -> tuple[tuple[str, ...], tuple[LinearEquality, ...]]:
+    cons = _mapping({} if raw is None else raw, w + ".constraints", CONSTRAINT_KEYS)
+    fixed = tuple(str(j) for j in _list(cons.get("fixed"), w + ".constraints.fixed"))
+    for k, j in enumerate(fixed):
+        if j not in actuated:
+            raise HandSpecError(f"{w}.constraints.fixed[{k}]: '{j}' is not actuated")
+    eqs = []
+    for k, e in enumerate(_list(cons.get("equal"), w + ".constraints.equal")):
+        we = f"{w}.constraints.equal[{k}]"
+        _mapping(e, we, EQUALITY_KEYS)
+        js = tuple(str(j) for j in _list(_req(e, "joints", we), we + ".joints"))
+        coeffs = tuple(
+            _float(c, we + ".coeffs") for c in _list(e.get("coeffs", [1.0, -1.0]), we + ".coeffs")
+        )
+        if len(js) != len(coeffs) or not js:
+            raise HandSpecError(f"{we}: joints and coeffs must have equal length")
+        for j in js:
             if j not in actuated:
-                raise HandSpecError(f"{w}.constraints.fixed[{k}]: '{j}' is not actuated")
-        eqs = []
-        for k, e in enumerate(cons.get("equal") or []):
-            we = f"{w}.constraints.equal[{k}]"
-            js = tuple(str(j) for j in _req(e, "joints", we))
-            coeffs = tuple(_float(c, we + ".coeffs") for c in e.get("coeffs", [1.0, -1.0]))
-            if len(js) != len(coeffs) or not js:
-                raise HandSpecError(f"{we}: joints and coeffs must have equal length")
-            for j in js:
-                if j not in actuated:
-                    raise HandSpecError(f"{we}.joints: '{j}' is not actuated")
-            eqs.append(LinearEquality(js, coeffs, _float(e.get("value", 0.0), we + ".value")))
-        contacts = _req(t, "contact_points", w)
-        side_a = _contacts(
-            _req(contacts, "side_a", w + ".contact_points"), w + ".contact_points.side_a", links
-        )
-        side_b = _contacts(
-            _req(contacts, "side_b", w + ".contact_points"), w + ".contact_points.side_b", links
-        )
-        clinks = tuple(str(lk) for lk in (t.get("contact_links") or []))
-        for k, lk in enumerate(clinks):
-            if lk not in links:
-                raise HandSpecError(f"{w}.contact_links[{k}]: link '{lk}' not in URDF")
-        missing = {c.link for c in side_a + side_b} - set(clinks)
-        if missing:
-            raise HandSpecError(
-                f"{w}.contact_links: must include the contact point link '{sorted(missing)[0]}'"
-            )
-        t_app = t.get("approach_axis")
-        grasp_types.append(
-            GraspTypeSpec(
-                name=tname,
-                feix_id=int(_req(t, "feix_id", w)),
-                width_min_m=wmin,
-                width_max_m=wmax,
-                open_config=_joint_map(t.get("open_config"), w + ".open_config", actuated),
-                init_config=_joint_map(_req(t, "init_config", w), w + ".init_config", actuated),
-                fixed_joints=fixed,
-                equalities=tuple(eqs),
-                side_a=side_a,
-                side_b=side_b,
-                contact_links=clinks,
-                approach_axis=None if t_app is None else _vec3(t_app, w + ".approach_axis", True),
-                description=str(t.get("description", "")),
-            )
-        )
+                raise HandSpecError(f"{we}.joints: '{j}' is not actuated")
+        eqs.append(LinearEquality(js, coeffs, _float(e.get("value", 0.0), we + ".value")))
+    return fixed, tuple(eqs)
 
-    spheres_raw = raw.get("collision_spheres")
-    spheres: tuple[CollisionSphere, ...] | None = None
-    if spheres_raw is not None:
-        out = []
-        for i, s in enumerate(spheres_raw):
-            w = f"spec.collision_spheres[{i}]"
-            lk = str(_req(s, "link", w))
-            if lk not in links:
-                raise HandSpecError(f"{w}.link: link '{lk}' not in URDF")
-            r = _float(_req(s, "radius_m", w), w + ".radius_m")
-            if r <= 0:
-                raise HandSpecError(f"{w}.radius_m: must be > 0")
-            out.append(CollisionSphere(lk, _vec3(_req(s, "centre_m", w), w + ".centre_m"), r))
-        spheres = tuple(out)
-    spacing = _float(raw.get("surface_spacing_m", 0.005), "spec.surface_spacing_m")
-    if not 0.001 <= spacing <= 0.05:
-        raise HandSpecError("spec.surface_spacing_m: must lie in [0.001, 0.05]")
-    return HandSpec(
-        name=name,
-        description=str(raw.get("description", "")),
-        base_link=base_link,
-        frame_convention=str(raw.get("frame_convention", "")),
-        approach_axis=approach,
-        actuated_joints=actuated,
-        couplings=tuple(couplings),
-        grasp_types=tuple(grasp_types),
-        collision_spheres=spheres,
-        surface_spacing_m=spacing,
+
+def _grasp_type(t: Any, w: str, links: set[str], actuated: tuple[str, ...]) -> GraspTypeSpec:
+    _mapping(t, w, GRASP_TYPE_KEYS)
+    tname = _name(_req(t, "name", w), w + ".name")
+    wmin, wmax = _width_range(_req(t, "width_range_m", w), w)
+    fixed, eqs = _constraints(t.get("constraints"), w, actuated)
+    contacts = _mapping(_req(t, "contact_points", w), w + ".contact_points", CONTACT_SIDES_KEYS)
+    side_a = _contacts(
+        _req(contacts, "side_a", w + ".contact_points"), w + ".contact_points.side_a", links
     )
+    side_b = _contacts(
+        _req(contacts, "side_b", w + ".contact_points"), w + ".contact_points.side_b", links
+    )
+    clinks = tuple(str(lk) for lk in _list(t.get("contact_links"), w + ".contact_links"))
+    for k, lk in enumerate(clinks):
+        if lk not in links:
+            raise HandSpecError(f"{w}.contact_links[{k}]: link '{lk}' not in URDF")
+    missing = {c.link for c in side_a + side_b} - set(clinks)
+    if missing:
+        raise HandSpecError(
+            f"{w}.contact_links: must include the contact point link '{sorted(missing)[0]}'"
+        )
+    t_app = t.get("approach_axis")
+    return GraspTypeSpec(
+        name=tname,
+        feix_id=_feix_id(_req(t, "feix_id", w), w + ".feix_id"),
+        width_min_m=wmin,
+        width_max_m=wmax,
+        open_config=_joint_map(t.get("open_config"), w + ".open_config", actuated),
+        init_config=_joint_map(_req(t, "init_config", w), w + ".init_config", actuated),
+        fixed_joints=fixed,
+        equalities=eqs,
+        side_a=side_a,
+        side_b=side_b,
+        contact_links=clinks,
+        approach_axis=None if t_app is None else _vec3(t_app, w + ".approach_axis", True),
+        description=str(t.get("description", "")),
+    )
+
+
+def _spheres(items: Any, links: set[str]) -> tuple[CollisionSphere, ...] | None:
+    """Explicit collision spheres, or None to derive them from the URDF primitives."""
+    if items is None:
+        return None
+    items = _list(items, "spec.collision_spheres")
+    if not items:
+        # An empty list would leave the hand without collision checking (and the mapper
+        # without spheres to test); omit the key to derive them from the URDF instead.
+        raise HandSpecError(
+            "spec.collision_spheres: must not be empty (omit it to derive spheres from the URDF)"
+        )
+    out = []
+    for i, s in enumerate(items):
+        w = f"spec.collision_spheres[{i}]"
+        _mapping(s, w, SPHERE_KEYS)
+        lk = str(_req(s, "link", w))
+        if lk not in links:
+            raise HandSpecError(f"{w}.link: link '{lk}' not in URDF")
+        r = _float(_req(s, "radius_m", w), w + ".radius_m")
+        if not 0 < r <= MAX_GEOMETRY_M:
+            raise HandSpecError(f"{w}.radius_m: must lie in (0, {MAX_GEOMETRY_M}]")
+        out.append(CollisionSphere(lk, _vec3(_req(s, "centre_m", w), w + ".centre_m"), r))
+    return tuple(out)

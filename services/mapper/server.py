@@ -32,7 +32,7 @@ from services.mapper.core import (
     table_skim_options,
 )
 from services.runtime.config import env_int, env_str
-from services.runtime.errors import NotFoundError
+from services.runtime.errors import FailedPreconditionError, NotFoundError
 from services.runtime.interceptors import current_request_id
 from services.runtime.logs import get_logger
 from services.runtime.server import ServiceDefinition
@@ -61,10 +61,31 @@ _log = get_logger("adavlg.mapper")
 
 
 def get_hand_model(name: str) -> HandModel:
+    """A hand fit to serve: loads and has current lookup tables.
+
+    Unknown -> NotFoundError; anything wrong with a hand's files -> FailedPreconditionError
+    naming the hand and the problem (a user hand's files can fail in any way, so every error
+    is caught here rather than surfacing as INTERNAL)."""
+    if name not in list_hands():
+        raise NotFoundError(f"unknown hand '{name}'; known: {', '.join(list_hands())}")
     try:
-        return load_hand(name)
-    except KeyError as exc:
-        raise NotFoundError(f"unknown hand '{name}'; known: {', '.join(list_hands())}") from exc
+        model = load_hand(name)
+        if model.tables is None:
+            raise HandSpecError(
+                f"no lookup tables built from its current URDF + spec; run "
+                f"`python -m services.hands build {name}`")
+    except Exception as exc:
+        raise FailedPreconditionError(f"hand '{name}' is broken: {exc}") from exc
+    return model
+
+
+def served_hand(name: str) -> tuple[HandModel, types_pb2.HandInfo]:
+    """`get_hand_model` and its HandInfo (which reads the model's tables too)."""
+    model = get_hand_model(name)
+    try:
+        return model, hand_info(model)
+    except Exception as exc:
+        raise FailedPreconditionError(f"hand '{name}' is broken: {exc}") from exc
 
 
 def hand_info(model: HandModel) -> types_pb2.HandInfo:
@@ -269,15 +290,18 @@ class MapperServicer(pb_grpc.MapperServiceServicer):
         hands = []
         for name in list_hands():  # re-scanned so hands added at run time appear
             try:
-                hands.append(hand_info(await asyncio.to_thread(load_hand, name)))
-            except (HandSpecError, OSError, RuntimeError) as exc:
-                _log.warning("hand failed to load", hand=name, error=str(exc))
+                _, info = await asyncio.to_thread(served_hand, name)
+            except (FailedPreconditionError, NotFoundError) as exc:
+                # One broken user hand must not hide the others; NOT_FOUND = removed meanwhile.
+                _log.warning("hand skipped", hand=name, error=str(exc))
+                continue
+            hands.append(info)
         return pb.ListHandsResponse(hands=hands)
 
     async def GetHand(self, request: pb.GetHandRequest,
                       context: grpc.aio.ServicerContext) -> pb.GetHandResponse:
-        model = await asyncio.to_thread(get_hand_model, request.name)
-        return pb.GetHandResponse(hand=hand_info(model), urdf=model.urdf_text,
+        model, info = await asyncio.to_thread(served_hand, request.name)
+        return pb.GetHandResponse(hand=info, urdf=model.urdf_text,
                                   spec_yaml=model.spec_text)
 
 

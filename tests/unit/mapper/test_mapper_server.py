@@ -3,12 +3,20 @@ bad wire input is refused naming its field, empty input yields an empty answer."
 
 from __future__ import annotations
 
+import asyncio
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 
 from adavlg.codecs import InvalidArgumentError, to_ndarray, vec3
 from adavlg.v1 import mapper_pb2
+from services.hands import add_hand
+from services.hands.registry import BUILTIN_DIR, clear_cache
+from services.mapper import server
 from services.mapper.server import MAX_CLOUD_EXTENT_M, run_map, table_skim
+from services.runtime.errors import FailedPreconditionError, NotFoundError
 
 
 def _low_object_request() -> mapper_pb2.MapRequest:
@@ -123,3 +131,75 @@ def test_zero_approach_cone_axis_is_refused_by_name() -> None:
     with pytest.raises(InvalidArgumentError) as err:
         run_map(req)
     assert err.value.violations[0].field == "constraints.approach_cone_axis"
+
+
+# --------------------------------------------------------------------------- ListHands/GetHand
+
+
+def _write_user_hands(root: Path) -> None:
+    """One good user hand and four broken ones, written the way an older version or a manual
+    edit could leave them (add_hand itself refuses all four)."""
+    spec = yaml.safe_load((BUILTIN_DIR / "parallel" / "spec.yaml").read_text())
+    spec["name"] = "goodjaw"
+    spec["grasp_types"][0]["width_range_m"] = [0.01, 0.03]
+    src = root.parent / "goodjaw.yaml"
+    src.write_text(yaml.safe_dump(spec))
+    add_hand(BUILTIN_DIR / "parallel" / "hand.urdf", src)
+    urdf = (BUILTIN_DIR / "parallel" / "hand.urdf").read_bytes()
+    for name in ("notables", "badzip", "badutf", "bigfeix"):
+        d = root / name
+        d.mkdir()
+        spec["name"] = name
+        spec["grasp_types"][0]["feix_id"] = 10**30 if name == "bigfeix" else 8
+        (d / "spec.yaml").write_text(yaml.safe_dump(spec))
+        (d / "hand.urdf").write_bytes(urdf.replace(b"parallel", b"par\xffallel", 1)
+                                      if name == "badutf" else urdf)
+    good_tables = (root / "goodjaw" / "tables.npz").read_bytes()
+    (root / "badzip" / "tables.npz").write_bytes(good_tables[:300])
+
+
+class _Log:
+    def __init__(self) -> None:
+        self.warnings: list[dict] = []
+
+    def warning(self, event: str, **kw: object) -> None:
+        self.warnings.append(kw)
+
+
+def test_list_hands_skips_broken_user_hands(tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ADAVLG_HANDS_DIR", str(tmp_path / "hands"))
+    clear_cache()
+    _write_user_hands(tmp_path / "hands")
+    log = _Log()
+    monkeypatch.setattr(server, "_log", log)
+    resp = asyncio.run(server.MapperServicer().ListHands(mapper_pb2.ListHandsRequest(), None))
+    names = [h.name for h in resp.hands]
+    assert "goodjaw" in names and {"allegro", "dh3", "inspire", "parallel"} <= set(names)
+    assert not {"notables", "badzip", "badutf", "bigfeix"} & set(names)
+    assert sorted(w["hand"] for w in log.warnings) == ["badutf", "badzip", "bigfeix", "notables"]
+    clear_cache()
+
+
+@pytest.mark.parametrize(("name", "problem"), [
+    ("notables", "no lookup tables"), ("badzip", "tables.npz: unreadable"),
+    ("badutf", "hand.urdf: not UTF-8"), ("bigfeix", "feix_id"),
+])
+def test_get_hand_of_a_broken_hand_is_a_failed_precondition(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, name: str, problem: str) -> None:
+    monkeypatch.setenv("ADAVLG_HANDS_DIR", str(tmp_path / "hands"))
+    clear_cache()
+    _write_user_hands(tmp_path / "hands")
+    servicer = server.MapperServicer()
+    with pytest.raises(FailedPreconditionError, match=f"hand '{name}' is broken: .*{problem}"):
+        asyncio.run(servicer.GetHand(mapper_pb2.GetHandRequest(name=name), None))
+    with pytest.raises(NotFoundError, match="unknown hand 'nosuch'"):
+        asyncio.run(servicer.GetHand(mapper_pb2.GetHandRequest(name="nosuch"), None))
+    good = asyncio.run(servicer.GetHand(mapper_pb2.GetHandRequest(name="goodjaw"), None))
+    assert good.hand.origin == "user" and good.hand.grasp_types[0].feix_id == 8
+    # Map names the broken hand the same way, instead of failing inside the core (INTERNAL).
+    req = _low_object_request()
+    req.hand = name
+    with pytest.raises(FailedPreconditionError, match=f"hand '{name}' is broken"):
+        run_map(req)
+    clear_cache()
