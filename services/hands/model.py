@@ -56,6 +56,9 @@ GRID_STEP_M = 0.001
 # sample and sphere per candidate, and the sphere table is [types, widths, spheres, 3].
 MAX_SURFACE_SAMPLES = 100_000
 MAX_COLLISION_SPHERES = 2_000
+# Opposing pads meet at an obtuse angle; the tolerance refuses right angles (dot product 0)
+# consistently whatever their round-off.
+PAD_OPPOSITION_TOL = 1e-9
 
 
 @dataclass
@@ -325,6 +328,38 @@ def _geometry(spec: HandSpec, urdf: UrdfInfo) -> tuple[list[str], tuple[np.ndarr
     return links, (s_centre, s_radius, s_link, xyz, nrm, idx)
 
 
+def initial_config(model: HandModel, gt: GraspTypeSpec) -> np.ndarray:
+    """A grasp type's starting actuated configuration: its ``init_config``, other joints at 0
+    clipped to their limits."""
+    q = np.clip(0.0, model.q_lower_act, model.q_upper_act)
+    for j, v in gt.init_config.items():
+        q[model.actuated_joint_names.index(j)] = v
+    return q
+
+
+def check_pads_oppose(model: HandModel) -> None:
+    """Each grasp type's two sides must face each other at its initial configuration.
+
+    The PCF closing direction is side A's mean pad normal minus side B's, and the solver only
+    turns the pads from there, so sides facing the same way give no closing direction and a
+    table without usable widths. The dot product of the two mean normals is frame-invariant,
+    so the hand base frame serves as well as the grasp frame."""
+    for i, gt in enumerate(model.spec.grasp_types):
+        pads = gt.side_a + gt.side_b
+        q_full = model.expand(initial_config(model, gt)[None])
+        R = model.link_poses(q_full, [c.link for c in pads])[0, :, :3, :3]
+        normals = np.einsum("kij,kj->ki", R, np.array([c.normal for c in pads]))
+        k = len(gt.side_a)
+        dot = float(normals[:k].mean(0) @ normals[k:].mean(0))
+        if dot > -PAD_OPPOSITION_TOL:
+            raise HandSpecError(
+                f"spec.grasp_types[{i}].contact_points: the side_a and side_b pads of grasp type "
+                f"'{gt.name}' do not face each other at its init_config (mean pad normals' dot "
+                f"product {dot:+.3f}, need < 0), so it cannot pinch; flip one side's normals or "
+                "change init_config"
+            )
+
+
 def load_tables(path: Path, model: HandModel) -> LookupTables | None:
     """Load tables.npz if present and built from this exact URDF + spec, else None.
 
@@ -416,6 +451,7 @@ def model_from_text(
         surface_normal_link=nrm,
         surface_link_index=idx,
     )
+    check_pads_oppose(model)
     if with_tables:
         model.tables = load_tables(Path(directory) / "tables.npz", model)
     return model

@@ -132,6 +132,12 @@ class HandSpec:
 # Bound on every collision size, radius and geometry offset: a hand fits in 1 m, and the
 # surface samples and collision spheres derived from larger geometry exhaust memory.
 MAX_GEOMETRY_M = 1.0
+# Bound on revolute joint limits (two turns either way): no hand joint turns further, and the
+# solver's finite differences and limit hinges lose all precision on limits like 1e300.
+MAX_REVOLUTE_RAD = 4 * np.pi
+# Round-off allowed when a spec configuration sits on a joint limit (e.g. a limit written
+# with fewer digits than the value).
+LIMIT_TOL = 1e-9
 
 
 def _floats(text: str | None, n: int, where: str) -> tuple[float, ...]:
@@ -210,6 +216,13 @@ def _parse_joint(j: ET.Element, index: int, links: list[str]) -> UrdfJoint:
         hi = _attr_float(limit, "upper", f"urdf.joint[{name}].limit")
         if lo > hi:
             raise HandSpecError(f"urdf.joint[{name}].limit: invalid [{lo}, {hi}]")
+        bound, unit = (MAX_REVOLUTE_RAD, "rad") if jtype == "revolute" else (MAX_GEOMETRY_M, "m")
+        for attr, val in (("lower", lo), ("upper", hi)):
+            if abs(val) > bound:
+                raise HandSpecError(
+                    f"urdf.joint[{name}].limit.{attr}: {val} {unit} exceeds the {jtype} joint "
+                    f"bound |limit| <= {bound:.4g} {unit}"
+                )
     limit = j.find("limit")
     if limit is not None:  # pytorch-kinematics parses these too
         for attr in ("effort", "velocity"):
@@ -429,7 +442,16 @@ def _float(v: Any, where: str) -> float:
     return f
 
 
-def _joint_map(d: Any, where: str, actuated: tuple[str, ...]) -> dict[str, float]:
+def _within_limits(val: float, joint: UrdfJoint) -> bool:
+    return joint.lower - LIMIT_TOL <= val <= joint.upper + LIMIT_TOL
+
+
+def _joint_map(
+    d: Any, where: str, urdf: UrdfInfo, actuated: tuple[str, ...], couplings: tuple[Coupling, ...]
+) -> dict[str, float]:
+    """A joint -> value configuration over actuated joints, inside the joint limits (and so are
+    the followers it drives): the solver clamps to the limits, so a value outside them would be
+    silently replaced."""
     if d is None:
         return {}
     if not isinstance(d, dict):
@@ -438,7 +460,20 @@ def _joint_map(d: Any, where: str, actuated: tuple[str, ...]) -> dict[str, float
     for k, v in d.items():
         if k not in actuated:
             raise HandSpecError(f"{where}.{k}: not an actuated joint")
-        out[str(k)] = _float(v, f"{where}.{k}")
+        val = _float(v, f"{where}.{k}")
+        joint = urdf.joints[str(k)]
+        if not _within_limits(val, joint):
+            raise HandSpecError(
+                f"{where}.{k}: {val} outside joint '{k}' limits [{joint.lower}, {joint.upper}]"
+            )
+        for c in couplings:
+            fol = urdf.joints[c.follower]
+            if c.leader == k and not _within_limits(c.ratio * val + c.offset, fol):
+                raise HandSpecError(
+                    f"{where}.{k}: {val} puts follower joint '{c.follower}' at "
+                    f"{c.ratio * val + c.offset}, outside its limits [{fol.lower}, {fol.upper}]"
+                )
+        out[str(k)] = val
     return out
 
 
@@ -485,6 +520,7 @@ def parse_spec(spec_text: str, urdf: UrdfInfo) -> HandSpec:
     base_link = str(_req(raw, "base_link", "spec"))
     if base_link not in links:
         raise HandSpecError(f"spec.base_link: link '{base_link}' not in URDF")
+    _check_base_is_rigid(base_link, urdf)
     approach = _vec3(_req(raw, "approach_axis", "spec"), "spec.approach_axis", unit=True)
 
     actuated_raw = _req(raw, "actuated_joints", "spec")
@@ -506,7 +542,7 @@ def parse_spec(spec_text: str, urdf: UrdfInfo) -> HandSpec:
     grasp_types = []
     seen: set[str] = set()
     for i, t in enumerate(types_raw):
-        gt = _grasp_type(t, f"spec.grasp_types[{i}]", links, actuated)
+        gt = _grasp_type(t, f"spec.grasp_types[{i}]", urdf, actuated, couplings)
         if gt.name in seen:
             raise HandSpecError(f"spec.grasp_types[{i}].name: duplicate grasp type '{gt.name}'")
         seen.add(gt.name)
@@ -527,6 +563,23 @@ def parse_spec(spec_text: str, urdf: UrdfInfo) -> HandSpec:
         collision_spheres=_spheres(raw.get("collision_spheres"), links),
         surface_spacing_m=spacing,
     )
+
+
+def _check_base_is_rigid(base_link: str, urdf: UrdfInfo) -> None:
+    """The base must be the URDF root or hang from it by fixed joints only: the kinematics
+    re-expresses poses in the base frame with the base pose at q = 0, which is right only if
+    no joint moves the base."""
+    parent_joint = {j.child: j for j in urdf.joints.values()}
+    link = base_link
+    while link in parent_joint:  # parse_urdf checked the links form one tree
+        j = parent_joint[link]
+        if j.joint_type != "fixed":
+            raise HandSpecError(
+                f"spec.base_link: link '{base_link}' moves with {j.joint_type} joint '{j.name}' "
+                "relative to the URDF root; the base must be the root link or attached to it "
+                "by fixed joints"
+            )
+        link = j.parent
 
 
 def _couplings(
@@ -606,8 +659,11 @@ def _constraints(
     return fixed, tuple(eqs)
 
 
-def _grasp_type(t: Any, w: str, links: set[str], actuated: tuple[str, ...]) -> GraspTypeSpec:
+def _grasp_type(
+    t: Any, w: str, urdf: UrdfInfo, actuated: tuple[str, ...], couplings: tuple[Coupling, ...]
+) -> GraspTypeSpec:
     _mapping(t, w, GRASP_TYPE_KEYS)
+    links = set(urdf.links)
     tname = _name(_req(t, "name", w), w + ".name")
     wmin, wmax = _width_range(_req(t, "width_range_m", w), w)
     fixed, eqs = _constraints(t.get("constraints"), w, actuated)
@@ -628,13 +684,14 @@ def _grasp_type(t: Any, w: str, links: set[str], actuated: tuple[str, ...]) -> G
             f"{w}.contact_links: must include the contact point link '{sorted(missing)[0]}'"
         )
     t_app = t.get("approach_axis")
+    joint_args = (urdf, actuated, couplings)
     return GraspTypeSpec(
         name=tname,
         feix_id=_feix_id(_req(t, "feix_id", w), w + ".feix_id"),
         width_min_m=wmin,
         width_max_m=wmax,
-        open_config=_joint_map(t.get("open_config"), w + ".open_config", actuated),
-        init_config=_joint_map(_req(t, "init_config", w), w + ".init_config", actuated),
+        open_config=_joint_map(t.get("open_config"), w + ".open_config", *joint_args),
+        init_config=_joint_map(_req(t, "init_config", w), w + ".init_config", *joint_args),
         fixed_joints=fixed,
         equalities=eqs,
         side_a=side_a,

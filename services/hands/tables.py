@@ -26,7 +26,9 @@ one sweep up the grid, then the recorded sweep back down).
 
 from __future__ import annotations
 
+import os
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +39,7 @@ from services.hands.model import (
     GRID_STEP_M,
     TABLE_FORMAT_VERSION,
     HandModel,
+    initial_config,
     load_tables,
     source_hash,
 )
@@ -150,13 +153,6 @@ def _constraint_basis(
     return q0, Vt[rank:].T
 
 
-def initial_config(model: HandModel, gt: GraspTypeSpec) -> np.ndarray:
-    q = np.clip(0.0, model.q_lower_act, model.q_upper_act)
-    for j, v in gt.init_config.items():
-        q[model.actuated_joint_names.index(j)] = v
-    return q
-
-
 def solve_type(model: HandModel, gt: GraspTypeSpec) -> dict[str, np.ndarray]:
     """Solve the warm-started recursion over the width grid of one grasp type."""
     n_grid = round((gt.width_max_m - gt.width_min_m) / GRID_STEP_M) + 1
@@ -263,6 +259,24 @@ def _type_report(gt: GraspTypeSpec, sol: dict[str, np.ndarray]) -> TypeReport:
     )
 
 
+def write_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` to ``path`` via a temp file in the same directory and an atomic rename,
+    so an interrupted write (Ctrl-C, full disk, crash) leaves the old file or none, never a
+    truncated one. The temp name is a dot file, which no hand loader reads."""
+    # A unique name opened with "xb" (not mkstemp, whose 0600 mode the rename would carry
+    # over) keeps the umask's permissions of a plain write.
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    try:
+        with open(tmp, "xb") as f:
+            np.savez_compressed(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def build_tables(hand: HandModel | str, out_path: Path | None = None) -> BuildReport:
     """Solve every grasp type of a hand (model or registered name), write ``tables.npz``
     (default: beside the spec) and attach the new tables to the model."""
@@ -306,7 +320,7 @@ def build_tables(hand: HandModel | str, out_path: Path | None = None) -> BuildRe
     }
     path = Path(out_path) if out_path is not None else model.directory / "tables.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **arrays)
+    write_npz_atomic(path, arrays)
     model.tables = load_tables(path, model)
     model._sphere_table = None
     report = BuildReport(model.name, path, time.perf_counter() - t_start)

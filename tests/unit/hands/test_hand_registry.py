@@ -143,6 +143,33 @@ def test_accepted_names_still_work(hands_dir: Path, tmp_path: Path) -> None:
         assert add_hand(*_jaw_files(tmp_path, name=name)).name == name
 
 
+def test_interrupted_build_keeps_the_old_tables(hands_dir: Path, tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    add_hand(*_jaw_files(tmp_path))
+    d = hands_dir / "myjaw"
+    before = _snapshot(d)
+
+    def interrupted(file: object, **arrays: object) -> None:
+        # Ctrl-C half-way through the write: a few bytes of zip, then the interrupt.
+        if isinstance(file, (str, Path)):
+            Path(file).write_bytes(b"PK\x03\x04partial")
+        else:
+            file.write(b"PK\x03\x04partial")
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(tables.np, "savez_compressed", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            build_cli(["build", "myjaw"])
+    assert _snapshot(d) == before  # old tables intact, no temp file left beside them
+    clear_cache()
+    assert load_hand("myjaw").tables is not None
+    assert build_cli(["build", "myjaw"]) == 0
+    assert sorted(_snapshot(d)) == ["hand.urdf", "spec.yaml", "tables.npz"]
+    # The rename keeps the permissions of a plain write (not a temp file's 0600).
+    assert (d / "tables.npz").stat().st_mode == (d / "hand.urdf").stat().st_mode
+
+
 # --------------------------------------------------------------------------- CLI
 
 

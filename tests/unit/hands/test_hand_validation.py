@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -13,6 +14,7 @@ from services.hands import HandSpecError, load_hand
 from services.hands.model import load_hand_dir, model_from_text
 from services.hands.registry import BUILTIN_DIR
 from services.hands.spec import MIN_WIDTH_SPAN_M
+from services.hands.tables import build_tables
 from services.mapper.core import MapperOptions
 
 PARALLEL = BUILTIN_DIR / "parallel"
@@ -20,6 +22,9 @@ URDF = (PARALLEL / "hand.urdf").read_text()
 BOX = '<box size="0.022 0.015 0.054"/>'
 CAPSULE = '<capsule radius="0.03" length="0.029"/></geometry></collision>'
 J1_ENDS = '<parent link="hand"/><child link="finger_right"/>'
+J1_TYPE = '<joint name="finger_joint1" type="prismatic">'
+MOUNT = ('<link name="world"/><joint name="mount" type="fixed"><parent link="world"/>'
+         '<child link="hand"/><origin xyz="0.1 0.2 0.3" rpy="0.3 -0.2 1.0"/></joint>')
 ORPHAN = '<link name="orphan"><collision><geometry>' + BOX + '</geometry></collision></link>'
 
 
@@ -71,6 +76,11 @@ URDF_CASES = {
                          r"finger_joint1\]\.origin\.xyz: expected 3 finite"),
     "inertial_not_a_number": (_urdf('<mass value="0.015"/>', '<mass value="abc"/>'),
                               "urdf: pytorch-kinematics cannot build the chain"),
+    "prismatic_limit_huge": (_urdf('upper="0.04"', 'upper="1e300"'),
+                             r"finger_joint1\]\.limit\.upper: 1e\+300 m exceeds the prismatic"),
+    "revolute_limit_huge": (_urdf(J1_TYPE, J1_TYPE.replace("prismatic", "revolute")).replace(
+        'lower="0"', 'lower="-1e300"', 1),
+        r"finger_joint1\]\.limit\.lower: -1e\+300 rad exceeds the revolute joint bound"),
 }
 
 
@@ -86,6 +96,14 @@ def _gt(**changes: Any) -> list[dict]:
     gt[0].update(changes)
     return gt
 
+
+def _pads(normal_b: list[float]) -> dict:
+    sides = _spec()["grasp_types"][0]["contact_points"]
+    sides["side_b"][0]["normal"] = normal_b
+    return sides
+
+
+TWICE = [{"follower": "finger_joint2", "leader": "finger_joint1", "ratio": 2.0}]
 
 SPEC_CASES = {
     "couplings_int": (_spec(couplings=5), "spec.couplings: expected a list, got int"),
@@ -116,6 +134,24 @@ SPEC_CASES = {
     "unknown_coupling_key": (_spec(couplings=[{"follower": "finger_joint2", "leader":
                                                "finger_joint1", "ratoi": 2.0}]),
                              r"couplings\[0\]: unknown key\(s\) \['ratoi'\]"),
+    "init_config_outside_limits": (_spec(grasp_types=_gt(init_config={"finger_joint1": 5.0})),
+                                   r"grasp_types\[0\]\.init_config\.finger_joint1: 5\.0 outside "
+                                   r"joint 'finger_joint1' limits \[0\.0, 0\.04\]"),
+    "open_config_outside_limits": (_spec(grasp_types=_gt(open_config={"finger_joint1": -0.01})),
+                                   r"grasp_types\[0\]\.open_config\.finger_joint1: -0\.01 "
+                                   "outside joint 'finger_joint1' limits"),
+    "init_config_drives_follower_outside_limits": (
+        _spec(couplings=TWICE, grasp_types=_gt(open_config={"finger_joint1": 0.02},
+                                               init_config={"finger_joint1": 0.03})),
+        r"init_config\.finger_joint1: 0\.03 puts follower joint 'finger_joint2' at 0\.06"),
+    "base_link_below_a_moving_joint": (_spec(base_link="finger_left"),
+                                       "spec.base_link: link 'finger_left' moves with prismatic "
+                                       "joint 'finger_joint2'"),
+    "pads_facing_the_same_way": (_spec(grasp_types=_gt(contact_points=_pads([0, 1, 0]))),
+                                 r"grasp_types\[0\]\.contact_points: .* grasp type "
+                                 r"'Prismatic_2_Finger' do not face each other.*\+1\.000"),
+    "pads_at_right_angles": (_spec(grasp_types=_gt(contact_points=_pads([0, 0, 1]))),
+                             "do not face each other"),
 }
 
 
@@ -130,6 +166,35 @@ def test_valid_variants_still_load(tmp_path: Path) -> None:
     _load(spec=_spec(name=123), tmp_path=tmp_path)  # YAML int names were accepted as "123"
     _load(spec=_spec(grasp_types=_gt(feix_id=0)), tmp_path=tmp_path)  # hand-specific type
     _load(_urdf(CAPSULE, '<sphere radius="0.03"/></geometry></collision>'), tmp_path=tmp_path)
+    # Configurations on a limit up to round-off, and a follower driven onto its limit.
+    _load(spec=_spec(grasp_types=_gt(open_config={"finger_joint1": 0.04 + 1e-12})),
+          tmp_path=tmp_path)
+    _load(spec=_spec(couplings=TWICE, grasp_types=_gt(open_config={"finger_joint1": 0.02})),
+          tmp_path=tmp_path)
+    # Revolute limits within two turns; pads that oppose only partly (obtuse angle).
+    _load(_urdf(J1_TYPE, J1_TYPE.replace("prismatic", "revolute")).replace(
+        'upper="0.04"', 'upper="12.5"', 1), tmp_path=tmp_path)
+    _load(spec=_spec(grasp_types=_gt(contact_points=_pads([0, -1, 1]))), tmp_path=tmp_path)
+
+
+def test_base_link_fixed_below_the_root_works_end_to_end(tmp_path: Path) -> None:
+    """A base hanging from the URDF root by fixed joints (a 'world' or flange root) is
+    supported: everything in the base frame matches the hand without the mount."""
+    spec = _spec()
+    spec["grasp_types"][0]["width_range_m"] = [0.01, 0.03]  # fast to build
+    text = yaml.safe_dump(spec)
+    plain = model_from_text(URDF, text, tmp_path / "plain", with_tables=False)
+    mounted = model_from_text(URDF.replace("</robot>", MOUNT + "</robot>"), text,
+                              tmp_path / "mounted", with_tables=False)
+    assert mounted.urdf.links[-1] == "world" and mounted.joint_names == plain.joint_names
+    q = np.array([[0.0, 0.0], [0.01, 0.03]])
+    assert np.allclose(mounted.link_poses(q, mounted.geom_links),
+                       plain.link_poses(q, plain.geom_links), atol=1e-12)
+    build_tables(plain)
+    build_tables(mounted)
+    assert plain.tables is not None and mounted.tables is not None
+    for key in ("q_full", "T_base_pcf", "achieved_width_m"):
+        assert np.allclose(getattr(mounted.tables, key), getattr(plain.tables, key), atol=1e-9)
 
 
 def test_min_width_span_is_the_mapper_opening_margin() -> None:
