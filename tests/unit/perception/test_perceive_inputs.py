@@ -157,3 +157,21 @@ def test_a_large_mask_id_costs_memory_per_label_not_per_id_value() -> None:
                      np.where(mask > 0, 3, 0).astype(np.uint16))
     np.testing.assert_array_equal(ids, np.where(lift_masks(points, [small]) == 3, 65535, 0))
     assert (ids == 65535).sum() > 0
+
+
+@pytest.mark.parametrize("half_width_m, refused", [(0.99, False), (1.5, True), (1e300, True)])
+def test_a_workspace_wider_than_the_mappers_scene_bound_is_refused_as_workspace(
+        half_width_m: float, refused: bool) -> None:
+    from adavlg.codecs import vec3
+    from services.perception.server import decode_options
+
+    req = pb.PerceiveRequest()
+    req.workspace.min_m.CopyFrom(vec3([-half_width_m, -half_width_m, -0.02]))
+    req.workspace.max_m.CopyFrom(vec3([half_width_m, half_width_m, 0.4]))
+    if not refused:
+        lo, hi = decode_options(req).workspace
+        assert hi[0] - lo[0] == pytest.approx(2 * half_width_m)
+        return
+    with pytest.raises(InvalidArgumentError, match=r"must be <= 2\.0 m") as err:
+        decode_options(req)
+    assert err.value.violations[0].field == "workspace"

@@ -1,0 +1,10 @@
+"""Size limits shared by the services, so that each refuses up front what a later one could
+not serve (a client hears about its own field, not about a backend's internal one)."""
+
+from __future__ import annotations
+
+# Largest per-axis extent (m) of a scene a request may describe: perception's workspace, the
+# mapper's object and scene clouds. A tabletop arm reaches ~0.85 m (Franka, UR5), so what it
+# can act on fits in ~1.7 m; the mapper's dense distance field grows with the cube of the
+# extent (a 2 m cube at 6 mm voxels is ~41 M cells, ~330 MB).
+MAX_SCENE_EXTENT_M = 2.0
