@@ -28,6 +28,9 @@ Pure numpy; no gRPC. For each CGR a = (p_c, v_a, v_b, p, w):
   surface clouds, see the unit tests). Table: a sphere collides when its centre lies less than
   ``radius - table_margin_m`` above the plane. When a table is given, cloud points within
   ``table_point_band_m`` of it are dropped from the field (the plane test covers them).
+* Contacts on the object: with an object cloud, a CGR contact farther than
+  ``object_contact_tolerance_m`` (2 cm) from it, or from the column under it down to the table,
+  is refused as input error rather than mapped into empty space (`contacts_off_object`).
 * Approach cone: keep a CGR when ``angle(v_a, approach_cone_axis) <= max angle``. The hand
   moves along v_a, so "never from below the table" is axis = (0, 0, -1) (moving down) with
   max angle pi/2 (any approach that does not move upward).
@@ -75,7 +78,7 @@ class CGRs:
 @dataclass
 class MapperConstraints:
     allowed_grasp_types: list[str] | None = None  # None: all types of the hand
-    width_range_m: tuple[float, float] | None = None  # CGR width filter
+    width_range_m: tuple[float, float] | None = None  # CGR width filter; hi = inf: no upper
     approach_cone_axis: np.ndarray | None = None  # unit, world frame
     approach_cone_max_angle_rad: float = np.pi / 2
     max_candidates: int | None = None
@@ -92,6 +95,12 @@ class MapperOptions:
     # (within this), or the fingers would close on air above it (checked when the object
     # cloud is given).
     surface_tolerance_m: float = 0.006
+    # With an object cloud, a CGR contact farther than this from the object is refused (a
+    # shifted frame or wrong units, not a grasp). A surface sampled from the true shape sits
+    # within a voxel (perception 3 mm, mapper 6 mm) or a 1 cm client grid's half-diagonal
+    # (7 mm) of the cloud; 2 cm leaves room for a client's own resampling. With a table the
+    # object also spans the column under its points (`contacts_off_object`).
+    object_contact_tolerance_m: float = 0.02
     collision_margin_m: float = 0.004
     voxel_size_m: float = 0.006
     table_margin_m: float = 0.0
@@ -226,6 +235,37 @@ def _table_plane(table: float | np.ndarray | None) -> np.ndarray | None:
     if norm < 1e-9:
         raise MapperInputError("table", "plane normal must be non-zero")
     return a / norm
+
+
+def contacts_off_object(contacts: np.ndarray, object_points: np.ndarray,
+                        plane: np.ndarray | None, tolerance_m: float) -> np.ndarray:
+    """[N] True where a contact lies farther than ``tolerance_m`` from the object.
+
+    The object is its points and, when the table ``plane`` is known, the column between them
+    and the table: cameras mostly see an object's top, and a contact on a wall they missed is
+    still on the object (perception's footprint CGRs sit at mid-height of it). In that column
+    a contact must lie within the tolerance of a point across the table normal and between the
+    table and the object's top along it."""
+    from scipy.spatial import cKDTree  # imported here: only requests with an object pay
+
+    obj = np.asarray(object_points, dtype=np.float64)
+    c = np.asarray(contacts, dtype=np.float64)
+    if len(c) == 0 or len(obj) == 0:
+        return np.zeros(len(c), dtype=bool)
+    d, _ = cKDTree(obj).query(c, distance_upper_bound=tolerance_m)  # inf beyond it
+    off = ~(d <= tolerance_m)
+    if plane is None or not off.any():
+        return off
+    n = plane[:3]
+    u = np.cross(n, np.eye(3)[int(np.argmin(np.abs(n)))])  # any axis not parallel to n
+    u /= np.linalg.norm(u)
+    across = np.stack([u, np.cross(n, u)], axis=1)  # [3, 2] in-plane basis
+    d2, _ = cKDTree(obj @ across).query(c[off] @ across, distance_upper_bound=tolerance_m)
+    h = c[off] @ n + plane[3]
+    top = float((obj @ n).max() + plane[3])
+    column = (d2 <= tolerance_m) & (h >= -tolerance_m) & (h <= top + tolerance_m)
+    off[np.flatnonzero(off)[column]] = False
+    return off
 
 
 # ---------------------------------------------------------------------- distance field
@@ -432,8 +472,10 @@ def map_grasps(
     cgr_ok = np.ones(n_cgr, dtype=bool)
     if cons.width_range_m is not None:
         lo, hi = cons.width_range_m
-        if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
-            raise MapperInputError("constraints.width_range_m", "need finite min <= max")
+        # hi = inf is an open upper bound (the wire's max_width_m = 0); lo must be a number.
+        if not (np.isfinite(lo) and 0 <= lo <= hi):
+            raise MapperInputError("constraints.width_range_m",
+                                   "need finite 0 <= min <= max (max may be inf)")
         cgr_ok &= (w >= lo) & (w <= hi)
     if cons.approach_cone_axis is not None:
         axis = np.asarray(cons.approach_cone_axis, dtype=np.float64).ravel()
@@ -472,6 +514,17 @@ def map_grasps(
             object_field = SceneDistanceField(obj, opt.voxel_size_m, opt.surface_tolerance_m)
         except GridTooLargeError as exc:
             raise MapperInputError("object_cloud_m", str(exc)) from exc
+        off = contacts_off_object(p, obj, plane, opt.object_contact_tolerance_m)
+        if off.any():
+            i = _first_bad(off)
+            raise MapperInputError(
+                f"cgrs[{i}].contact_point_m",
+                f"{np.round(p[i], 4).tolist()} lies farther than "
+                f"{opt.object_contact_tolerance_m * 100:g} cm from the object's points"
+                + (" and the column under them down to the table" if plane is not None else
+                   " (with a table, the column under them counts too)")
+                + f"; {int(off.sum())} of {len(p)} contacts do: same frame and units as the "
+                f"object cloud?")
     T_w_pcf = world_pcf(p, va, vb, w)
     radii = hand.sphere_radius_m.astype(np.float32)
     ranges = hand.width_ranges_m

@@ -34,16 +34,14 @@ from services.mapper.core import (
 from services.runtime.config import env_int, env_str
 from services.runtime.errors import FailedPreconditionError, NotFoundError
 from services.runtime.interceptors import current_request_id
+from services.runtime.limits import MAX_SCENE_EXTENT_M
 from services.runtime.logs import get_logger
 from services.runtime.server import ServiceDefinition
 from services.taxonomy import feix_name
 
 _FLOATS = ("float32", "float64")
-# Largest per-axis extent (m) of the object and scene clouds. A tabletop arm reaches ~0.85 m
-# (Franka, UR5), so what it can act on fits in ~1.7 m; perception's default workspace is
-# 0.7 x 0.7 x 0.42 m. Beyond that the dense distance-field grid (cube of the extent) costs
-# more memory than the request is worth: a 2 m cube is ~41 M cells, ~330 MB.
-MAX_CLOUD_EXTENT_M = 2.0
+# Largest per-axis extent (m) of the object and scene clouds (see services.runtime.limits).
+MAX_CLOUD_EXTENT_M = MAX_SCENE_EXTENT_M
 _INT32 = np.iinfo(np.int32)
 # The table-skimming depth for low objects (core.table_skim_options): off until validation
 # clutter says otherwise (docs/results/table_skim_depth.md).
@@ -155,17 +153,28 @@ def decode_constraints(request: pb.MapRequest, model: HandModel) -> MapperConstr
                     raise InvalidArgumentError.single(
                         f"{path}[{i}]", f"hand '{model.name}' has no grasp type '{t}' "
                         f"(has {model.grasp_type_names})")
-    if c.min_width_m < 0 or c.max_width_m < 0 or not np.isfinite([c.min_width_m,
-                                                                    c.max_width_m]).all():
-        raise InvalidArgumentError.single("constraints.min_width_m", "widths must be >= 0")
+    for name in ("min_width_m", "max_width_m"):
+        value = getattr(c, name)
+        if not (np.isfinite(value) and value >= 0):
+            raise InvalidArgumentError.single(
+                f"constraints.{name}", f"must be finite and >= 0 (0 = no bound), got {value}")
     width = None
     if c.min_width_m > 0 or c.max_width_m > 0:
+        # 0 = open on that side (types.proto): the core takes inf as no upper bound.
         hi = c.max_width_m if c.max_width_m > 0 else np.inf
         if hi < c.min_width_m:
-            raise InvalidArgumentError.single("constraints.max_width_m", "below min_width_m")
+            raise InvalidArgumentError.single(
+                "constraints.max_width_m",
+                f"{c.max_width_m} is below constraints.min_width_m {c.min_width_m}")
         width = (c.min_width_m, hi)
     axis = None
     angle = np.pi / 2
+    if not c.HasField("approach_cone_axis") and c.max_approach_angle_deg != 0:
+        # "Unset axis = no cone" (types.proto): an angle alone would be silently dropped.
+        raise InvalidArgumentError.single(
+            "constraints.max_approach_angle_deg",
+            "needs approach_cone_axis (e.g. (0, 0, -1) for approaches from above); "
+            "unset axis = no cone")
     if c.HasField("approach_cone_axis"):
         axis = vec3_to_array(c.approach_cone_axis)
         # Any finite non-zero scale is fine: the core normalises without overflow.
@@ -214,11 +223,16 @@ def encode_grasps(mapped: MappedGrasps, cgrs: CGRs,
 
 def wire_field(core_field: str, scene_field: str) -> str:
     """The request path of a core input name (``cgrs[3].approach`` lives in the interface;
-    the clouds have their own wire fields)."""
+    the clouds, the table, the depths and the constraints have their own wire fields)."""
     head, sep, rest = core_field.partition("[")
-    wire = {"scene_cloud_m": scene_field, "object_cloud_m": "interface.object.points_m"}
+    wire = {"scene_cloud_m": scene_field, "object_cloud_m": "interface.object.points_m",
+            "table": "table_z_m", "options.depths_m": "depths_m",
+            "constraints.width_range_m": "constraints.min_width_m",
+            "constraints.allowed_grasp_types": "constraints.grasp_types"}
     if head in wire:
         return wire[head] + sep + rest
+    if head.startswith("constraints."):
+        return core_field
     return f"interface.{core_field}"
 
 

@@ -13,6 +13,7 @@ from services.mapper.core import (
     MapperInputError,
     MapperOptions,
     SceneDistanceField,
+    contacts_off_object,
     table_skim_options,
     unit_vector,
     validate_cgrs,
@@ -84,6 +85,35 @@ def test_allowed_types_and_width_filters() -> None:
     # Adduction_Grip only reaches 0.06 m: a 0.07 m CGR does not generate it.
     wide = map_grasps(_cgrs(1, 0.07), hand)
     assert hand.grasp_type_index("Adduction_Grip") not in set(wide.grasp_type_index)
+
+
+def test_width_window_with_an_open_upper_bound() -> None:
+    hand = load_hand("allegro")
+    keep = map_grasps(_cgrs(3, 0.06), hand,
+                      constraints=MapperConstraints(width_range_m=(0.05, np.inf)))
+    drop = map_grasps(_cgrs(3, 0.06), hand,
+                      constraints=MapperConstraints(width_range_m=(0.07, np.inf)))
+    assert len(keep) > 0 and keep.rejected_constraints == 0
+    assert len(drop) == 0 and drop.rejected_constraints == drop.generated > 0
+    for bad in ((np.nan, 0.1), (np.inf, np.inf), (-0.01, 0.1), (0.05, 0.03), (0.0, np.nan)):
+        with pytest.raises(MapperInputError, match=r"^constraints\.width_range_m"):
+            map_grasps(_cgrs(), hand, constraints=MapperConstraints(width_range_m=bad))
+
+
+def test_contacts_off_object_uses_the_column_down_a_tilted_table() -> None:
+    """Only the top of a box is seen, on a table tilted 45 deg: a contact halfway down its
+    unseen wall is on the object given the table, off it without; one below the table or
+    beside the box is off either way."""
+    n = np.array([0.0, 1.0, 1.0]) / np.sqrt(2)
+    u, v = np.array([1.0, 0.0, 0.0]), np.cross(n, [1.0, 0.0, 0.0])
+    g = np.linspace(-0.02, 0.02, 9)
+    top = (g[:, None, None] * u + g[None, :, None] * v).reshape(-1, 3) + 0.1 * n
+    plane = np.append(n, 0.0)
+    contacts = np.array([-0.02 * u + 0.05 * n, -0.02 * u - 0.05 * n, -0.05 * u + 0.05 * n,
+                         0.1 * n + 0.01 * u])
+    on_plane = contacts_off_object(contacts, top, plane, 0.02)
+    assert on_plane.tolist() == [False, True, True, False]
+    assert contacts_off_object(contacts, top, None, 0.02).tolist() == [True, True, True, False]
 
 
 def test_approach_cone_rejects_grasps_from_below() -> None:

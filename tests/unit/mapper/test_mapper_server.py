@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 import yaml
 
-from adavlg.codecs import InvalidArgumentError, to_ndarray, vec3
+from adavlg.codecs import InvalidArgumentError, from_ndarray, to_ndarray, vec3
 from adavlg.v1 import mapper_pb2
 from services.hands import add_hand
 from services.hands.registry import BUILTIN_DIR, clear_cache
 from services.mapper import server
 from services.mapper.server import MAX_CLOUD_EXTENT_M, run_map, table_skim
 from services.runtime.errors import FailedPreconditionError, NotFoundError
+from tests.boxes import BOX_SIZE_M, box_cgrs, box_surface
 
 
 def _low_object_request() -> mapper_pb2.MapRequest:
@@ -131,6 +132,102 @@ def test_zero_approach_cone_axis_is_refused_by_name() -> None:
     with pytest.raises(InvalidArgumentError) as err:
         run_map(req)
     assert err.value.violations[0].field == "constraints.approach_cone_axis"
+
+
+@pytest.mark.parametrize(("lo", "hi", "rejected"), [(0.01, 0.0, False), (0.03, 0.0, True),
+                                                    (0.0, 0.03, False), (0.0, 0.01, True)])
+def test_one_sided_width_window_is_open_on_the_other_side(lo: float, hi: float,
+                                                          rejected: bool) -> None:
+    """0 = no bound on that side (types.proto): min alone (or max alone) filters the 2 cm CGR
+    by that side only."""
+    req = _low_object_request()
+    req.constraints.min_width_m, req.constraints.max_width_m = lo, hi
+    stats = run_map(req).stats
+    assert stats.generated > 0
+    assert stats.rejected_constraints == (stats.generated if rejected else 0)
+
+
+@pytest.mark.parametrize(("lo", "hi", "field"), [
+    (-0.01, 0.0, "constraints.min_width_m"), (float("nan"), 0.0, "constraints.min_width_m"),
+    (0.0, float("inf"), "constraints.max_width_m"), (0.0, -1.0, "constraints.max_width_m"),
+    (0.05, 0.03, "constraints.max_width_m")])
+def test_bad_width_window_names_the_clients_field(lo: float, hi: float, field: str) -> None:
+    req = _low_object_request()
+    req.constraints.min_width_m, req.constraints.max_width_m = lo, hi
+    with pytest.raises(InvalidArgumentError) as err:
+        run_map(req)
+    assert [v.field for v in err.value.violations] == [field]
+
+
+@pytest.mark.parametrize("angle", [45.0, -10.0, float("nan")])
+def test_approach_angle_without_an_axis_is_refused_by_name(angle: float) -> None:
+    """The proto has no default axis ("unset axis = no cone"): an angle alone would be
+    silently ignored."""
+    req = _low_object_request()
+    req.constraints.max_approach_angle_deg = angle
+    with pytest.raises(InvalidArgumentError) as err:
+        run_map(req)
+    assert err.value.violations[0].field == "constraints.max_approach_angle_deg"
+    assert "needs approach_cone_axis" in err.value.violations[0].description
+
+
+def _box_request(shift: np.ndarray | None = None, table: bool = True) -> mapper_pb2.MapRequest:
+    """The interface-mode box (tests.boxes) with its analytic CGRs, contacts optionally shifted
+    from the 5th CGR on."""
+    points, _ = box_surface(BOX_SIZE_M, spacing_m=0.01)
+    c = box_cgrs(BOX_SIZE_M, n_per_pair=5)
+    p = c["p"].copy()
+    if shift is not None:
+        p[4:] += shift
+    req = mapper_pb2.MapRequest(hand="dh3", table_z_m=0.0) if table else mapper_pb2.MapRequest(
+        hand="dh3")
+    req.interface.object.points_m.CopyFrom(to_ndarray(points, "float32"))
+    g = req.interface.cgrs
+    for name, key in (("contact_points_m", None), ("approaches", "a"), ("baselines", "b"),
+                      ("widths_m", "w"), ("contact_probabilities", "prob")):
+        getattr(g, name).CopyFrom(to_ndarray(p if key is None else c[key], "float32"))
+    return req
+
+
+@pytest.mark.parametrize("shift", [[0.5, 0.0, 0.0], [100.0, 0.0, 0.0], [0.0, 0.0, 0.5],
+                                   [-0.03, 0.0, 0.0]])
+def test_contacts_off_the_object_are_refused_by_name(shift: list[float]) -> None:
+    assert run_map(_box_request()).grasps  # on the box: mapped
+    with pytest.raises(InvalidArgumentError) as err:
+        run_map(_box_request(np.array(shift)))
+    assert err.value.violations[0].field == "interface.cgrs[4].contact_point_m"
+    assert "from the object" in err.value.violations[0].description
+
+
+def test_contacts_within_the_tolerance_or_on_unseen_walls_are_mapped() -> None:
+    """1.5 cm off the box's face is within tolerance. A contact low on a wall whose points
+    are missing (the cameras saw the top only) is on the object when the table bounds the
+    column under the top; without a table it is refused."""
+    assert run_map(_box_request(np.array([-0.015, 0.0, 0.0]))).stats.generated > 0
+    req = _box_request()
+    pts = from_ndarray(req.interface.object.points_m, "points")
+    top_only = pts[pts[:, 2] > BOX_SIZE_M[2] - 1e-6]
+    req.interface.object.points_m.CopyFrom(to_ndarray(top_only, "float32"))
+    assert run_map(req).stats.generated > 0
+    req.ClearField("table_z_m")
+    with pytest.raises(InvalidArgumentError) as err:
+        run_map(req)
+    assert err.value.violations[0].field.endswith(".contact_point_m")
+
+
+def test_contacts_are_not_checked_without_object_points() -> None:
+    req = _box_request(np.array([0.5, 0.0, 0.0]))
+    req.interface.object.points_m.CopyFrom(to_ndarray(np.zeros((0, 3)), "float32"))
+    assert run_map(req).stats.generated > 0
+
+
+@pytest.mark.parametrize(("core", "wire"), [
+    ("cgrs[4].contact_point_m", "interface.cgrs[4].contact_point_m"),
+    ("constraints.width_range_m", "constraints.min_width_m"),
+    ("constraints.approach_cone_axis", "constraints.approach_cone_axis"),
+    ("table", "table_z_m"), ("object_cloud_m", "interface.object.points_m")])
+def test_core_fields_map_to_request_paths(core: str, wire: str) -> None:
+    assert server.wire_field(core, "scene_points_m") == wire
 
 
 # --------------------------------------------------------------------------- ListHands/GetHand
