@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
+import grpc
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
@@ -20,6 +21,7 @@ from starlette.types import Receive, Scope, Send
 from adavlg.v1 import grasp_pb2_grpc, mapper_pb2
 from services.gateway import schemas
 from services.gateway.backends import Backends
+from services.gateway.checks import rename_fields
 from services.gateway.grpc_api import GraspServicer
 from services.gateway.orchestrator import GraspPlanner
 from services.gateway.problems import (
@@ -30,6 +32,7 @@ from services.gateway.problems import (
 )
 from services.gateway.uploads import request_from_form
 from services.runtime.config import env_bool, env_float, env_int, listen_port
+from services.runtime.errors import InvalidArgumentError, violations_from_rpc_error
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 from services.runtime.logs import get_logger
 from services.runtime.server import ServiceDefinition, create_server, set_health
@@ -155,9 +158,10 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         packed base64; multipart bodies carry a JSON ``request`` part plus image/array files.
         """
         ctype = request.headers.get("content-type", "")
+        renames: dict[str, str] = {}
         if ctype.startswith("multipart/form-data"):
             async with request.form() as form:
-                proto = await request_from_form(form)
+                proto, renames = await request_from_form(form)
         elif ctype.startswith("application/json") or not ctype:
             try:
                 body = schemas.PlanGraspIn.model_validate_json(await request.body())
@@ -167,7 +171,16 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         else:
             return problem_response(415, f"unsupported content-type {ctype!r}; send JSON or "
                                     "multipart/form-data", instance="/v1/grasps")
-        response = await request.app.state.planner.plan(proto)
+        try:
+            response = await request.app.state.planner.plan(proto)
+        except (InvalidArgumentError, grpc.aio.AioRpcError) as exc:
+            violations = (exc.violations if isinstance(exc, InvalidArgumentError)
+                          else violations_from_rpc_error(exc))
+            # A view field filled from an uploaded part is named as that part.
+            renamed = rename_fields(violations, renames, collapse=True)
+            if renamed == violations:
+                raise
+            raise InvalidArgumentError(renamed) from exc
         return schemas.PlanGraspOut.from_proto(response)
 
     default_openapi = app.openapi

@@ -16,10 +16,14 @@ import numpy as np
 
 from adavlg.codecs import from_ndarray
 from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, scorer_pb2, types_pb2
-from services.gateway import compose
+from services.gateway import checks, compose
 from services.gateway.backends import Backends
-from services.runtime.config import env_float, env_int, env_str
-from services.runtime.errors import InvalidArgumentError, UnimplementedError
+from services.runtime.config import ConfigError, env_float, env_int, env_str
+from services.runtime.errors import (
+    InvalidArgumentError,
+    UnimplementedError,
+    violations_from_rpc_error,
+)
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 
 _MODE_LATER = {
@@ -33,6 +37,7 @@ _MODE_LATER = {
 ROBUST_TOP = 0
 ROBUST_STEP_M = 0.003
 TYPE_PRIORS_PATH = Path(__file__).with_name("type_priors.json")
+SCORER_RANKINGS = ("scorer_type_prior", "scorer")
 
 
 def load_type_priors(path: Path | None = None) -> dict[str, dict[str, float]]:
@@ -66,6 +71,9 @@ class GraspPlanner:
         # clutter scenes, 240 trials each: 76.7 % vs 72.5 % (beta alone) vs 70.8 % (no scorer)
         # with the grasp-frame model (75.0 / 71.3 % with the one before).
         self.scorer_ranking = env_str("ADAVLG_GATEWAY_SCORER_RANKING", "scorer_type_prior")
+        if self.scorer_ranking not in SCORER_RANKINGS:  # a typo would rank silently otherwise
+            raise ConfigError(f"ADAVLG_GATEWAY_SCORER_RANKING={self.scorer_ranking!r}: must be "
+                              f"one of {', '.join(SCORER_RANKINGS)}")
         self.candidate_pool = env_int("ADAVLG_GATEWAY_CANDIDATE_POOL", 512)
         self.default_candidates = env_int("ADAVLG_GATEWAY_MAX_GRASPS", 64)
         # Robust re-ranking: the first `robust_top` candidates are scored again at their base
@@ -73,6 +81,8 @@ class GraspPlanner:
         # (a grasp whose neighbourhood also holds survives perception and execution error).
         self.robust_top = env_int("ADAVLG_GATEWAY_ROBUST_TOP", ROBUST_TOP)
         self.robust_step_m = env_float("ADAVLG_GATEWAY_ROBUST_STEP_M", ROBUST_STEP_M)
+        # Hands the mapper confirmed, so cluttered mode refuses an unknown one before perception.
+        self.known_hands: set[str] = set()
 
     @staticmethod
     def metadata() -> tuple[tuple[str, str], ...]:
@@ -84,16 +94,24 @@ class GraspPlanner:
         if not request.hand:
             raise InvalidArgumentError.single("hand", "required (see GET /v1/hands)")
         mode = request.mode or grasp_pb2.GRASP_MODE_INTERFACE
+        if mode not in checks.MODE_NAMES:
+            raise InvalidArgumentError.single("mode", f"unknown mode {mode}")
+        checks.check_enums(request)
         if mode in _MODE_LATER:
             raise UnimplementedError(_MODE_LATER[mode])
+        checks.check_mode_fields(request, mode)
         if mode == grasp_pb2.GRASP_MODE_INTERFACE:
-            response = await self._base_policy(
-                request, request.interface, request.scene_points_m,
-                request.table_z_m if request.HasField("table_z_m") else None, deadline)
-        elif mode == grasp_pb2.GRASP_MODE_CLUTTERED:
-            response = await self._cluttered(request, deadline)
+            table_z_m = request.table_z_m if request.HasField("table_z_m") else None
+            response, stats = await self._base_policy(
+                request, request.interface, request.scene_points_m, table_z_m, deadline,
+                object_field="interface.object")
+            if not response.grasps:
+                response.empty_reason = self._empty_reason(
+                    request, request.interface, stats, "interface.cgrs is empty",
+                    f"the table (table_z_m {table_z_m} m) or the scene points"
+                    if table_z_m is not None else "the scene points")
         else:
-            raise InvalidArgumentError.single("mode", f"unknown mode {mode}")
+            response = await self._cluttered(request, deadline)
         response.mode = mode
         response.request_id = current_request_id()
         response.timings.total_ms = (time.perf_counter() - started) * 1000
@@ -104,6 +122,8 @@ class GraspPlanner:
         """M_s then the base policy: views -> scene -> target interface -> hand grasps."""
         if not request.views:
             raise InvalidArgumentError.single("views", "mode 'cluttered' needs camera views")
+        checks.check_target(request)
+        await self._check_hand(request.hand, deadline)
         perceive = perception_pb2.PerceiveRequest(views=request.views)
         if request.HasField("workspace"):
             perceive.workspace.CopyFrom(request.workspace)
@@ -112,8 +132,9 @@ class GraspPlanner:
                                                         metadata=self.metadata())
         perception_ms = (time.perf_counter() - t0) * 1000
         if scene.empty_reason:
-            response = grasp_pb2.PlanGraspResponse(ranking=types_pb2.RANKING_CGR_PROBABILITY,
-                                                   empty_reason=scene.empty_reason)
+            response = grasp_pb2.PlanGraspResponse(
+                ranking=types_pb2.RANKING_CGR_PROBABILITY,
+                empty_reason=scene.empty_reason + checks.unmatched_target(request))
             response.timings.stage_ms["perception"] = perception_ms
             return response
         points = from_ndarray(scene.points_m, "perception.points_m", shape=(None, 3))
@@ -122,14 +143,14 @@ class GraspPlanner:
         targets = compose.select_instances(request, scene, points, ids)
         iface = compose.slice_interface(scene, points, normals, ids, targets)
         objects = compose.instance_objects(points, normals, ids, targets)
-        response = await self._base_policy(request, iface, scene.points_m, scene.table_z_m,
-                                           deadline, objects)
+        response, stats = await self._base_policy(request, iface, scene.points_m,
+                                                  scene.table_z_m, deadline, objects)
         response.scene_id = scene.scene_id
         if len(targets) == 1:
             response.target.instance_id = targets[0]
-        if not response.grasps and not response.empty_reason:
-            response.empty_reason = ("no collision-free grasp for this hand on the selected "
-                                     "object(s)")
+        if not response.grasps:
+            response.empty_reason = "on the selected object(s): " + self._empty_reason(
+                request, iface, stats, "perception found none", "the table or other objects")
         response.timings.stage_ms["perception"] = perception_ms
         for name, ms in scene.timings.stage_ms.items():
             response.timings.stage_ms[f"perception.{name}"] = ms
@@ -139,10 +160,12 @@ class GraspPlanner:
                            interface: types_pb2.GraspInterface, scene_points_m: types_pb2.NdArray,
                            table_z_m: float | None, deadline: Deadline,
                            objects: dict[int, types_pb2.ObjectGeometry] | None = None,
-                           ) -> grasp_pb2.PlanGraspResponse:
+                           object_field: str | None = None,
+                           ) -> tuple[grasp_pb2.PlanGraspResponse, mapper_pb2.MapStats]:
         """Mapper then scorer on one grasp interface. ``objects``: each instance's own
         geometry, when the interface spans several (the scorer then judges every candidate
-        against the instance it was planned on)."""
+        against the instance it was planned on). ``object_field``: where the client sent the
+        object (the scorer's ``object.*`` violations are renamed to it)."""
         map_request = mapper_pb2.MapRequest(
             hand=request.hand, interface=interface, scene_points_m=scene_points_m,
             constraints=request.constraints)
@@ -160,8 +183,14 @@ class GraspPlanner:
         ranking = types_pb2.RANKING_CGR_PROBABILITY
         if grasps:
             t0 = time.perf_counter()
-            ranking, grasps = await self._rank(request.hand, interface.object, grasps, deadline,
-                                               objects)
+            try:
+                ranking, grasps = await self._rank(request.hand, interface.object, grasps,
+                                                   deadline, objects)
+            except grpc.aio.AioRpcError as exc:
+                if object_field is None or exc.code() != grpc.StatusCode.INVALID_ARGUMENT:
+                    raise
+                raise InvalidArgumentError(checks.rename_fields(
+                    violations_from_rpc_error(exc), {"object": object_field})) from exc
             grasps = grasps[:wanted]
             stage_ms["scorer"] = (time.perf_counter() - t0) * 1000
         response = grasp_pb2.PlanGraspResponse(
@@ -169,7 +198,24 @@ class GraspPlanner:
             candidates_rejected=mapped.stats.rejected_collision
             + mapped.stats.rejected_constraints)
         response.timings.stage_ms.update(stage_ms)
-        return response
+        return response, mapped.stats
+
+    @staticmethod
+    def _empty_reason(request: grasp_pb2.PlanGraspRequest, iface: types_pb2.GraspInterface,
+                      stats: mapper_pb2.MapStats, cgr_source: str, obstacles: str) -> str:
+        return checks.empty_reason(
+            hand=request.hand, n_cgrs=checks.n_cgrs(iface), cgr_source=cgr_source,
+            interface_types=iface.grasp_types, constraint_types=request.constraints.grasp_types,
+            stats=stats, obstacles=obstacles)
+
+    async def _check_hand(self, hand: str, deadline: Deadline) -> None:
+        """NOT_FOUND (the mapper's own error) for an unknown hand, before a perception is
+        spent on it; a hand once confirmed is not asked again."""
+        if hand in self.known_hands:
+            return
+        await self.backends.mapper.GetHand(mapper_pb2.GetHandRequest(name=hand),
+                                           timeout=deadline.remaining(), metadata=self.metadata())
+        self.known_hands.add(hand)
 
     def _rank_without_scorer(self, hand: str, grasps: list[types_pb2.HandGrasp],
                              ) -> tuple[int, list[types_pb2.HandGrasp]]:

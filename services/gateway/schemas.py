@@ -136,6 +136,8 @@ class CameraViewIn(Strict):
 
     def to_proto(self, field: str) -> types_pb2.CameraView:
         v = types_pb2.CameraView(camera_id=self.camera_id)
+        if self.color_b64 is not None and self.rgb is not None:  # one colour per view
+            raise InvalidArgumentError.single(f"{field}.rgb", "give color_b64 or rgb, not both")
         if self.color_b64 is not None:
             try:
                 v.color.encoded = base64.b64decode(self.color_b64, validate=True)
@@ -198,6 +200,10 @@ class PlanGraspIn(Strict):
         for i, view in enumerate(self.views):
             req.views.append(view.to_proto(f"views[{i}]"))
         if self.target is not None:
+            if self.target.pixel is not None and self.target.instance_id is not None:
+                # The proto's oneof would keep only one of them.
+                raise InvalidArgumentError.single(
+                    "target", "give instance_id or pixel, not both")
             if self.target.pixel is not None:
                 px = self.target.pixel
                 req.target.pixel.CopyFrom(types_pb2.PixelTarget(view_index=px.view_index, u=px.u,
