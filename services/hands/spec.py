@@ -477,16 +477,23 @@ def _joint_map(
     return out
 
 
+def _linked_item(item: Any, where: str, keys: frozenset[str], links: set[str]) -> str:
+    """Checks a spec entry that belongs to a URDF link (a mapping of known keys with a
+    ``link``) and returns that link's name."""
+    _mapping(item, where, keys)
+    link = str(_req(item, "link", where))
+    if link not in links:
+        raise HandSpecError(f"{where}.link: link '{link}' not in URDF")
+    return link
+
+
 def _contacts(items: Any, where: str, links: set[str]) -> tuple[ContactPoint, ...]:
     if not isinstance(items, list) or not items:
         raise HandSpecError(f"{where}: expected a non-empty list of contact points")
     out = []
     for i, c in enumerate(items):
         w = f"{where}[{i}]"
-        _mapping(c, w, CONTACT_KEYS)
-        link = str(_req(c, "link", w))
-        if link not in links:
-            raise HandSpecError(f"{w}.link: link '{link}' not in URDF")
+        link = _linked_item(c, w, CONTACT_KEYS, links)
         radius = _float(c.get("radius_m", 0.0), w + ".radius_m")
         if radius < 0:
             raise HandSpecError(f"{w}.radius_m: must be >= 0")
@@ -716,10 +723,7 @@ def _spheres(items: Any, links: set[str]) -> tuple[CollisionSphere, ...] | None:
     out = []
     for i, s in enumerate(items):
         w = f"spec.collision_spheres[{i}]"
-        _mapping(s, w, SPHERE_KEYS)
-        lk = str(_req(s, "link", w))
-        if lk not in links:
-            raise HandSpecError(f"{w}.link: link '{lk}' not in URDF")
+        lk = _linked_item(s, w, SPHERE_KEYS, links)
         r = _float(_req(s, "radius_m", w), w + ".radius_m")
         if not 0 < r <= MAX_GEOMETRY_M:
             raise HandSpecError(f"{w}.radius_m: must lie in (0, {MAX_GEOMETRY_M}]")
