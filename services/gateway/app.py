@@ -6,8 +6,10 @@ lifespan, so one process serves HTTP 8080 and gRPC 50050 from the same orchestra
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+import asyncio
+from collections.abc import AsyncIterator, Awaitable
 from contextlib import asynccontextmanager
+from typing import Protocol, TypeVar
 
 import grpc
 from fastapi import FastAPI, Request
@@ -38,6 +40,36 @@ from services.runtime.logs import get_logger
 from services.runtime.server import ServiceDefinition, create_server, set_health
 
 _log = get_logger("adavlg.gateway")
+_T = TypeVar("_T")
+# How often a running plan checks whether its HTTP client is still there.
+DISCONNECT_POLL_S = 0.05
+
+
+class ClientGoneError(Exception):
+    """The HTTP client hung up before its plan was done."""
+
+
+class _Connection(Protocol):
+    async def is_disconnected(self) -> bool: ...
+
+
+async def unless_disconnected(request: _Connection, work: Awaitable[_T],
+                              poll_s: float = DISCONNECT_POLL_S) -> _T:
+    """``work``'s result, or ClientGoneError once the client has disconnected, with ``work``
+    cancelled: its backend calls are cancelled with it, so a robot that gave up (a client
+    timeout) does not leave a plan running that slows the next request down."""
+    task = asyncio.ensure_future(work)
+    try:
+        while True:
+            done, _ = await asyncio.wait({task}, timeout=poll_s)
+            if done:
+                return task.result()
+            if await request.is_disconnected():
+                raise ClientGoneError
+    finally:
+        if not task.done():
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
 
 
 def _metadata() -> tuple[tuple[str, str], ...]:
@@ -172,7 +204,11 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
             return problem_response(415, f"unsupported content-type {ctype!r}; send JSON or "
                                     "multipart/form-data", instance="/v1/grasps")
         try:
-            response = await request.app.state.planner.plan(proto)
+            response = await unless_disconnected(request, request.app.state.planner.plan(proto))
+        except ClientGoneError:
+            _log.info("client disconnected; plan cancelled", request_id=current_request_id())
+            return problem_response(499, "the client disconnected before the plan was done",
+                                    instance="/v1/grasps")
         except (InvalidArgumentError, grpc.aio.AioRpcError) as exc:
             violations = (exc.violations if isinstance(exc, InvalidArgumentError)
                           else violations_from_rpc_error(exc))

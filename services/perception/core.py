@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,8 +68,16 @@ def summarise(points: np.ndarray, ids: np.ndarray) -> list[InstanceSummary]:
     return out
 
 
+class PerceptionCancelledError(Exception):
+    """``perceive`` stopped between stages because its caller no longer wants the scene."""
+
+
 def perceive(views: list[RgbdView], backbone: Backbone | None,
-             options: PerceptionOptions | None = None) -> Scene:
+             options: PerceptionOptions | None = None,
+             should_stop: Callable[[], bool] | None = None) -> Scene:
+    """The scene of ``views``. ``should_stop`` is asked after every stage: when it says
+    True, PerceptionCancelledError is raised (a worker thread cannot be cancelled from
+    outside, so a cancelled request stops here instead of running to the end)."""
     opts = options or PerceptionOptions()
     stage: dict[str, float] = {}
     t = time.perf_counter()
@@ -78,6 +87,8 @@ def perceive(views: list[RgbdView], backbone: Backbone | None,
         now = time.perf_counter()
         stage[name] = (now - t) * 1000
         t = now
+        if should_stop is not None and should_stop():
+            raise PerceptionCancelledError(f"cancelled after {name}")
 
     cloud, plane, is_table = fuse_views(views, opts.voxel_size_m, opts.workspace)
     lap("fusion")

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import asyncio
+import threading
+from collections.abc import Callable
 
 import grpc
 import numpy as np
@@ -117,21 +119,32 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
         # Warm-up so the first request does not pay for lazy initialisation.
         await asyncio.to_thread(self.backbone, np.zeros((1, 240, 320, 3), np.uint8))
 
-    def _run(self, request: pb.PerceiveRequest) -> pb.PerceiveResponse:
+    def _run(self, request: pb.PerceiveRequest,
+             should_stop: Callable[[], bool] | None = None) -> pb.PerceiveResponse:
         views = decode_views(list(request.views))
         if all(not np.isfinite(v.depth_m).any() for v in views):
             raise InvalidArgumentError([FieldViolation(f"views[{i}].depth", "no valid depth "
                                                        "pixel (all zero, NaN or inf)")
                                         for i in range(len(views))])
         opts = decode_options(request)
-        scene = perceive(views, self.backbone, opts)
+        scene = perceive(views, self.backbone, opts, should_stop)
         scene_id = self.cache.put(scene) if not scene.empty_reason else ""
         return encode_scene(scene, scene_id)
 
     async def Perceive(self, request: pb.PerceiveRequest,
                        context: grpc.aio.ServicerContext) -> pb.PerceiveResponse:
+        stop = threading.Event()
         async with self._lock:
-            return await asyncio.to_thread(self._run, request)
+            work = asyncio.ensure_future(asyncio.to_thread(self._run, request, stop.is_set))
+            try:
+                return await asyncio.shield(work)
+            except asyncio.CancelledError:
+                # The client gave up (deadline, cancel): stop the worker at its next stage and
+                # keep the lock until it has, so orphaned work never runs beside the next
+                # request.
+                stop.set()
+                await asyncio.gather(work, return_exceptions=True)
+                raise
 
     async def Ground(self, request: pb.GroundRequest,
                      context: grpc.aio.ServicerContext) -> pb.GroundResponse:

@@ -164,3 +164,44 @@ def test_an_image_that_claims_a_huge_size_is_refused_not_decoded() -> None:
     with pytest.raises(InvalidArgumentError, match="too large") as err:
         _load_array(buf.getvalue(), "depth_0")
     assert err.value.violations[0].field == "depth_0"
+
+
+class _Client:
+    """A connection that hangs up on its ``hang_up_at``-th check."""
+
+    def __init__(self, hang_up_at: int | None) -> None:
+        self.checks, self.hang_up_at = 0, hang_up_at
+
+    async def is_disconnected(self) -> bool:
+        self.checks += 1
+        return self.hang_up_at is not None and self.checks >= self.hang_up_at
+
+
+def test_a_plan_is_cancelled_when_its_http_client_hangs_up() -> None:
+    import asyncio
+
+    from services.gateway.app import ClientGoneError, unless_disconnected
+
+    state = {"cancelled": False}
+
+    async def plan() -> str:
+        try:
+            await asyncio.sleep(10)
+        except asyncio.CancelledError:
+            state["cancelled"] = True
+            raise
+        return "done"
+
+    async def run(client: _Client, work: object) -> object:
+        return await unless_disconnected(client, work, poll_s=0.01)  # type: ignore[arg-type]
+
+    with pytest.raises(ClientGoneError):
+        asyncio.run(run(_Client(3), plan()))
+    assert state["cancelled"]
+
+    async def quick() -> str:
+        await asyncio.sleep(0.03)
+        return "done"
+
+    client = _Client(None)
+    assert asyncio.run(run(client, quick())) == "done" and client.checks >= 1

@@ -175,3 +175,54 @@ def test_a_workspace_wider_than_the_mappers_scene_bound_is_refused_as_workspace(
     with pytest.raises(InvalidArgumentError, match=r"must be <= 2\.0 m") as err:
         decode_options(req)
     assert err.value.violations[0].field == "workspace"
+
+
+def test_perceive_stops_between_stages_when_asked() -> None:
+    from services.perception.core import PerceptionCancelledError, perceive
+    from services.perception.views import decode_views
+
+    views = decode_views([_view(64, 48)])
+    asked: list[int] = []
+
+    def stop_after_first() -> bool:
+        asked.append(1)
+        return True
+
+    with pytest.raises(PerceptionCancelledError, match="after fusion"):
+        perceive(views, None, should_stop=stop_after_first)
+    assert len(asked) == 1
+    never = perceive(views, None, should_stop=lambda: False)
+    plain = perceive(views, None)
+    np.testing.assert_array_equal(never.cloud.points_m, plain.cloud.points_m)
+
+
+def test_a_cancelled_perceive_stops_its_worker_before_letting_the_next_one_in() -> None:
+    import asyncio
+    import threading
+    import time
+
+    servicer = PerceptionServicer()
+    events: list[str] = []
+    started = threading.Event()
+
+    def slow_run(request: pb.PerceiveRequest, should_stop: object = None) -> pb.PerceiveResponse:
+        started.set()
+        while not should_stop():  # type: ignore[operator]
+            time.sleep(0.005)
+        events.append("worker stopped")
+        return pb.PerceiveResponse()
+
+    servicer._run = slow_run  # type: ignore[method-assign]
+
+    async def main() -> None:
+        call = asyncio.ensure_future(servicer.Perceive(pb.PerceiveRequest(), None))  # type: ignore[arg-type]
+        while not started.is_set():
+            await asyncio.sleep(0.005)
+        call.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await call
+        events.append("cancel done")
+        assert not servicer._lock.locked()
+
+    asyncio.run(main())
+    assert events == ["worker stopped", "cancel done"]
