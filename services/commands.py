@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 DEFAULT_WEIGHTS = "data/scorer/models/decision_model.pt"  # the joint model the scorer serves
 # Trial records of the current labelling protocol (perturbation/2), one <split>/ per split.
@@ -79,6 +81,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
             raise SystemExit(f"--speed-repeats: {repeats} is not a positive count")
         torch.set_num_threads(2)
         weights = Path(args.weights)
+        weights_or_exit(weights)  # one line now rather than a traceback after the HOI
+        if not any(next(Path(args.data, split).glob("*/shard_*.jsonl"), None)
+                   for split in ("validation", "heldout")):
+            raise SystemExit(f"--data {args.data}: no validation/ or heldout/ trial shards")
         result = {"bench": "scorer", **run_provenance(), "weights": str(weights),
                   "command": " ".join(["adavlg", "bench", "scorer", *args.argv_tail]),
                   **run_scorer_bench(weights, Path(args.data), out.with_suffix(".png"),
@@ -221,6 +227,30 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
+def trial_shards_or_exit(root: Path, flag: str = "--data") -> None:
+    """Stop with one line unless ``root`` holds <hand>/shard_*.jsonl trial shards."""
+    if next(root.glob("*/shard_*.jsonl"), None) is None:
+        raise SystemExit(f"{flag} {root}: no <hand>/shard_*.jsonl trial shards there")
+
+
+def weights_or_exit(path: Path, flag: str = "--weights") -> Any:
+    """The decision model in ``path``, or one line saying why it cannot be used."""
+    from services.scorer.model import WeightsError, load_model
+
+    try:
+        return load_model(path)
+    except (OSError, WeightsError) as exc:
+        raise SystemExit(f"{flag}: {exc}") from exc
+
+
+def _in_range_or_exit(args: argparse.Namespace, bounds: dict[str, tuple[float, float]]) -> None:
+    """Each named flag's value within [lo, hi] (finite), or one line naming the flag."""
+    for name, (lo, hi) in bounds.items():
+        value = getattr(args, name.replace("-", "_"))
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise SystemExit(f"--{name}: {value} is outside [{lo:g}, {hi:g}]")
+
+
 def cmd_scorer(args: argparse.Namespace) -> int:
     import importlib.util
 
@@ -311,8 +341,13 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         train_with_card,
     )
 
+    # Every check below fails before minutes of HOI extraction.
+    _in_range_or_exit(args, {"epochs": (1, 1e6), "lr": (1e-9, 1.0),
+                             "coord-noise-m": (0.0, 0.05), "contact-dropout": (0.0, 0.95),
+                             "occlusion": (0.0, 1.0), "dim": (1, 4096), "k": (1, 64),
+                             "layers": (1, 64), "threads": (1, 256)})
     torch.set_num_threads(args.threads)
-    try:  # a bad --suite fails before minutes of HOI extraction
+    try:
         training_jobs(args.suite or "joint", [], [], Path(args.out))
     except ValueError as exc:
         raise SystemExit(f"--suite: {exc}") from exc
@@ -332,6 +367,7 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
         raise SystemExit(f"--data: {exc}") from exc
     roots = [root for root, _ in weighted]
     for root in roots:
+        trial_shards_or_exit(root)
         foreign = foreign_objects(load_records(root))
         if foreign:
             kind, seed, split = foreign[0]
@@ -370,10 +406,10 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
 
 
 def cmd_scorer_eval(args: argparse.Namespace) -> int:
-    from services.scorer.model import load_model
     from services.scorer.train import build_dataset, evaluate, load_records, predict
 
-    model = load_model(Path(args.weights))
+    model = weights_or_exit(Path(args.weights))
+    trial_shards_or_exit(Path(args.data))
     ds = build_dataset(load_records(Path(args.data)))
     rows = evaluate(predict(model, ds.features, ds.mask, ds.up_grasp, ds.object_grasp,
                              ds.counts), ds)
@@ -387,8 +423,7 @@ def cmd_scorer_relabel(args: argparse.Namespace) -> int:
     src, dst = Path(args.data), Path(args.out)
     if src.resolve() == dst.resolve():
         raise SystemExit("--out: write the relabelled trials to a new root, not over --data")
-    if not list(src.glob("*/shard_*.jsonl")):
-        raise SystemExit(f"--data {src}: no <hand>/shard_*.jsonl trial shards there")
+    trial_shards_or_exit(src)
     print(json.dumps(relabel(src, dst, args.workers), indent=2))
     return 0
 

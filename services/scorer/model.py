@@ -14,6 +14,7 @@ refuses a file whose format or tensors do not match it.
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -258,7 +259,12 @@ def save_model(model: DecisionModel, path: Path) -> None:
 
 def load_model(path: Path) -> DecisionModel:
     """The model in ``path``, loaded with ``weights_only=True`` (no code from the file)."""
-    blob = torch.load(path, weights_only=True, map_location="cpu")
+    try:
+        blob = torch.load(path, weights_only=True, map_location="cpu")
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError) as exc:
+        # weights_only refuses anything but plain tensors and containers; a file that is not
+        # a torch archive at all fails in the unzip.
+        raise WeightsError(f"{path}: not a torch weights file of plain tensors") from exc
     if not isinstance(blob, dict) or blob.get("format") != FORMAT:
         found = blob.get("format") if isinstance(blob, dict) else type(blob).__name__
         raise WeightsError(f"{path}: not a {FORMAT} weights file (format {found!r})")

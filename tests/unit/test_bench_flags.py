@@ -17,3 +17,27 @@ def test_type_priors_refuse_objects_outside_training(split: str, tmp_path: Path)
     with pytest.raises(SystemExit, match=f"--split {split}: .*training objects only"):
         main(["bench", "type-priors", "--split", split, "--out", str(out)])
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["scorer", "train", "--epochs", "0"], "--epochs: 0 is outside"),
+    (["scorer", "train", "--lr", "-1"], "--lr: -1.0 is outside"),
+    (["scorer", "train", "--lr", "nan"], "--lr: nan is outside"),
+    (["scorer", "train", "--contact-dropout", "1"], "--contact-dropout: 1.0 is outside"),
+    (["scorer", "train", "--data", "{tmp}/none"], "--data .*none: no <hand>/shard_"),
+    (["scorer", "eval", "--weights", "{tmp}/none.pt"], "--weights: .*No such file"),
+    (["scorer", "eval", "--weights", "{tmp}/notes.txt"], "--weights: .*not a torch weights"),
+    (["scorer", "eval", "--data", "{tmp}/none"], "--data .*none: no <hand>/shard_"),
+    (["bench", "scorer", "--data", "{tmp}/none"], "no validation/ or heldout/ trial shards"),
+])
+def test_scorer_commands_refuse_bad_flags_in_one_line_before_any_work(
+        argv: list[str], message: str, tmp_path: Path) -> None:
+    # An untrained model written with exit 0 (--epochs 0) or a traceback after minutes of HOI
+    # extraction is what these used to give.
+    (tmp_path / "notes.txt").write_text("not weights")
+    out = tmp_path / "out.pt"
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv] + ["--out", str(out)] * (
+        argv[1] in ("train", "scorer"))
+    with pytest.raises(SystemExit, match=message):
+        main(argv)
+    assert not out.exists()
