@@ -48,10 +48,32 @@ def run_provenance() -> dict[str, str]:
             "cpus": str(os.cpu_count()), "python": platform.python_version()}
 
 
+def check_bench_flags(args: argparse.Namespace) -> None:
+    """One line naming the flag, before any stack starts or file is written, for a hand,
+    level or count a benchmark cannot run (an empty table with exit 0, or a traceback
+    minutes in, is what they gave)."""
+    from services.hands.registry import list_hands
+    from sim_harness.scenes import CLUTTER_LEVELS
+
+    for flag, value in (("--hand", args.hand), ("--hands", args.hands)):
+        unknown = [h for h in (value or "").split(",") if h and h not in list_hands()]
+        if unknown:
+            raise SystemExit(f"{flag}: unknown hand(s) {', '.join(unknown)}; known: "
+                             f"{', '.join(list_hands())}")
+    unknown = [lv for lv in (args.level or "").split(",") if lv and lv not in CLUTTER_LEVELS]
+    if unknown:
+        raise SystemExit(f"--level: unknown level(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(CLUTTER_LEVELS)}")
+    for flag, value in (("--scenes", args.scenes), ("--repeats", args.repeats)):
+        if value < 1:
+            raise SystemExit(f"{flag} must be at least 1, not {value}")
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     import sys
 
     args.argv_tail = sys.argv[3:] if len(sys.argv) > 3 else []
+    check_bench_flags(args)
     out = Path(args.out or f"docs/results/{args.bench_name}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     if args.bench_name == "mapper":

@@ -41,3 +41,19 @@ def test_scorer_commands_refuse_bad_flags_in_one_line_before_any_work(
     with pytest.raises(SystemExit, match=message):
         main(argv)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["bench", "clutter", "--hand", "dh3,nohand"], "--hand: unknown hand.*nohand"),
+    (["bench", "mapper", "--hands", "nohand"], "--hands: unknown hand.*nohand"),
+    (["bench", "clutter", "--level", "nolevel"], "--level: unknown level.*nolevel"),
+    (["bench", "clutter", "--scenes", "0"], "--scenes must be at least 1, not 0"),
+    (["bench", "mapper", "--repeats", "0"], "--repeats must be at least 1, not 0"),
+    (["bench", "e2e", "--repeats", "-2"], "--repeats must be at least 1, not -2"),
+])
+def test_bench_refuses_hands_levels_and_counts_it_cannot_run(
+        argv: list[str], message: str, tmp_path: Path) -> None:
+    out = tmp_path / "bench.json"
+    with pytest.raises(SystemExit, match=message):
+        main([*argv, "--out", str(out)])
+    assert not out.exists()
