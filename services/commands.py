@@ -48,25 +48,37 @@ def run_provenance() -> dict[str, str]:
             "cpus": str(os.cpu_count()), "python": platform.python_version()}
 
 
+def known_hands_or_exit(flag: str, names: list[str]) -> None:
+    """One line naming ``flag`` unless every name is a registered hand."""
+    from services.hands.registry import list_hands
+
+    known = list_hands()
+    unknown = [h for h in names if h not in known]
+    if unknown:
+        raise SystemExit(f"{flag}: unknown hand(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(known)}")
+
+
+def counts_or_exit(counts: tuple[tuple[str, int | None], ...]) -> None:
+    """One line naming the first (flag, value) whose value is below 1 (None: not given)."""
+    for flag, value in counts:
+        if value is not None and value < 1:
+            raise SystemExit(f"{flag} must be at least 1, not {value}")
+
+
 def check_bench_flags(args: argparse.Namespace) -> None:
     """One line naming the flag, before any stack starts or file is written, for a hand,
     level or count a benchmark cannot run (an empty table with exit 0, or a traceback
     minutes in, is what they gave)."""
-    from services.hands.registry import list_hands
     from sim_harness.scenes import CLUTTER_LEVELS
 
     for flag, value in (("--hand", args.hand), ("--hands", args.hands)):
-        unknown = [h for h in (value or "").split(",") if h and h not in list_hands()]
-        if unknown:
-            raise SystemExit(f"{flag}: unknown hand(s) {', '.join(unknown)}; known: "
-                             f"{', '.join(list_hands())}")
+        known_hands_or_exit(flag, [h for h in (value or "").split(",") if h])
     unknown = [lv for lv in (args.level or "").split(",") if lv and lv not in CLUTTER_LEVELS]
     if unknown:
         raise SystemExit(f"--level: unknown level(s) {', '.join(unknown)}; known: "
                          f"{', '.join(CLUTTER_LEVELS)}")
-    for flag, value in (("--scenes", args.scenes), ("--repeats", args.repeats)):
-        if value < 1:
-            raise SystemExit(f"{flag} must be at least 1, not {value}")
+    counts_or_exit((("--scenes", args.scenes), ("--repeats", args.repeats)))
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -104,7 +116,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         torch.set_num_threads(2)
         weights = Path(args.weights)
         weights_or_exit(weights)  # one line now rather than a traceback after the HOI
-        if not any(next(Path(args.data, split).glob("*/shard_*.jsonl"), None)
+        if not any(has_trial_shards(Path(args.data, split))
                    for split in ("validation", "heldout")):
             raise SystemExit(f"--data {args.data}: no validation/ or heldout/ trial shards")
         result = {"bench": "scorer", **run_provenance(), "weights": str(weights),
@@ -249,9 +261,13 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
+def has_trial_shards(root: Path) -> bool:
+    return next(root.glob("*/shard_*.jsonl"), None) is not None
+
+
 def trial_shards_or_exit(root: Path, flag: str = "--data") -> None:
     """Stop with one line unless ``root`` holds <hand>/shard_*.jsonl trial shards."""
-    if next(root.glob("*/shard_*.jsonl"), None) is None:
+    if not has_trial_shards(root):
         raise SystemExit(f"{flag} {root}: no <hand>/shard_*.jsonl trial shards there")
 
 
@@ -278,18 +294,12 @@ def cmd_scorer(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("ray") is None:
         raise SystemExit("adavlg scorer gen-data runs on Ray: pip install -e '.[datagen]'")
-    from services.hands.registry import list_hands
     from services.scorer.datagen import check_objects, gen_data, parse_objects
 
     hands = args.hands.split(",")
-    unknown = [h for h in hands if h not in list_hands()]
-    if unknown:
-        raise SystemExit(f"--hands: unknown hand(s) {', '.join(unknown)}; known: "
-                         f"{', '.join(list_hands())}")
-    for flag, value in (("--trials", args.trials), ("--per-shard", args.per_shard),
-                        ("--workers", args.workers)):
-        if value is not None and value < 1:
-            raise SystemExit(f"{flag} must be at least 1, not {value}")
+    known_hands_or_exit("--hands", hands)
+    counts_or_exit((("--trials", args.trials), ("--per-shard", args.per_shard),
+                    ("--workers", args.workers)))
     out = Path(args.out or f"{TRIALS_ROOT}/{args.split}")
     objects = None
     if args.objects is not None:

@@ -13,6 +13,7 @@ import io
 import json
 import re
 import zipfile
+from collections import Counter
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
@@ -66,9 +67,9 @@ def check_parts(names: list[str], files: set[str], array_names: list[str], n_vie
                 ) -> list[FieldViolation]:
     """Every part and ``arrays`` entry must land in a view: one left over would be lost."""
     out = []
-    for name in sorted(set(names)):
-        if names.count(name) > 1:
-            out.append(FieldViolation(name, f"sent {names.count(name)} times; send it once"))
+    for name, count in sorted(Counter(names).items()):
+        if count > 1:
+            out.append(FieldViolation(name, f"sent {count} times; send it once"))
         m = _PART.fullmatch(name)
         if name == "request":
             continue

@@ -102,8 +102,11 @@ def add_hand(urdf_path: str | Path, spec_path: str | Path, overwrite: bool = Fal
         # Write the validated text, so the stored files are exactly what was checked.
         (work / "hand.urdf").write_text(urdf_text, encoding="utf-8")
         (work / "spec.yaml").write_text(spec_text, encoding="utf-8")
-        build_tables(load_hand_dir(work, with_tables=False))
-        if load_hand_dir(work).tables is None:
+        # The validated model itself is built (in the work directory): its tables are read
+        # back into it on writing, so the hand is not parsed again to check them.
+        probe.directory = work
+        build_tables(probe)
+        if probe.tables is None:
             raise HandSpecError(f"tables.npz: built in {work} but does not load back")
         _swap_into_place(work, dest)
     finally:

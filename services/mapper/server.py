@@ -34,14 +34,12 @@ from services.mapper.core import (
 from services.runtime.config import env_int, env_str
 from services.runtime.errors import FailedPreconditionError, NotFoundError
 from services.runtime.interceptors import current_request_id
-from services.runtime.limits import MAX_SCENE_EXTENT_M
+from services.runtime.limits import check_scene_extent
 from services.runtime.logs import get_logger
 from services.runtime.server import ServiceDefinition
 from services.taxonomy import feix_name
 
 _FLOATS = ("float32", "float64")
-# Largest per-axis extent (m) of the object and scene clouds (see services.runtime.limits).
-MAX_CLOUD_EXTENT_M = MAX_SCENE_EXTENT_M
 _INT32 = np.iinfo(np.int32)
 # The table-skimming depth for low objects (core.table_skim_options): off until validation
 # clutter says otherwise (docs/results/table_skim_depth.md).
@@ -116,15 +114,12 @@ def decode_cgrs(msg: types_pb2.ContactGraspArray, field: str) -> CGRs:
 
 
 def check_cloud_extent(points: np.ndarray, field: str) -> None:
-    """Refuse a cloud wider than ``MAX_CLOUD_EXTENT_M`` along any axis, naming ``field``."""
+    """Refuse a cloud wider than the scene bound along any axis, naming ``field``."""
     if len(points) == 0:
         return
     pts = np.asarray(points, dtype=np.float64)  # float32 max - min can overflow to inf
-    extent = pts.max(axis=0) - pts.min(axis=0)
-    if extent.max() > MAX_CLOUD_EXTENT_M:
-        raise InvalidArgumentError.single(
-            field, f"spans {np.array2string(extent, precision=3)} m (x, y, z); each axis must "
-            f"be <= {MAX_CLOUD_EXTENT_M} m (crop it to the robot's workspace)")
+    check_scene_extent(pts.max(axis=0) - pts.min(axis=0), field,
+                       " (crop it to the robot's workspace)")
 
 
 def decode_instance_ids(msg: types_pb2.NdArray, field: str, n: int) -> np.ndarray:

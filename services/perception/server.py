@@ -22,7 +22,7 @@ from services.perception.views import decode_views
 from services.runtime.config import env_float, env_int, env_str
 from services.runtime.errors import UnimplementedError
 from services.runtime.interceptors import current_request_id
-from services.runtime.limits import MAX_SCENE_EXTENT_M
+from services.runtime.limits import check_scene_extent
 from services.runtime.server import ServiceDefinition
 
 
@@ -44,11 +44,8 @@ def decode_options(request: pb.PerceiveRequest) -> PerceptionOptions:
         lo, hi = vec3_to_array(request.workspace.min_m), vec3_to_array(request.workspace.max_m)
         if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
             raise InvalidArgumentError.single("workspace", "need finite min_m < max_m per axis")
-        if (hi - lo).max() > MAX_SCENE_EXTENT_M:
-            # Refused here, before fusing: the mapper could not take the scene cloud anyway.
-            raise InvalidArgumentError.single(
-                "workspace", f"spans {np.array2string(hi - lo, precision=3)} m (x, y, z); each "
-                f"axis must be <= {MAX_SCENE_EXTENT_M} m")
+        # Refused here, before fusing: the mapper could not take the scene cloud anyway.
+        check_scene_extent(hi - lo, "workspace")
         opts.workspace = (lo, hi)
     else:
         opts.workspace = DEFAULT_WORKSPACE_M

@@ -15,8 +15,9 @@ from adavlg.v1 import mapper_pb2
 from services.hands import add_hand
 from services.hands.registry import BUILTIN_DIR, clear_cache
 from services.mapper import server
-from services.mapper.server import MAX_CLOUD_EXTENT_M, run_map, table_skim
+from services.mapper.server import run_map, table_skim
 from services.runtime.errors import FailedPreconditionError, NotFoundError
+from services.runtime.limits import MAX_SCENE_EXTENT_M
 from tests.boxes import BOX_SIZE_M, box_cgrs, box_surface
 
 
@@ -77,11 +78,11 @@ def test_clouds_wider_than_the_bound_are_refused_by_name(points: list, field: st
     with pytest.raises(InvalidArgumentError) as err:
         run_map(req)
     assert err.value.violations[0].field == field
-    assert f"<= {MAX_CLOUD_EXTENT_M} m" in err.value.violations[0].description
+    assert f"<= {MAX_SCENE_EXTENT_M} m" in err.value.violations[0].description
 
 
 def test_cloud_just_inside_the_bound_is_mapped() -> None:
-    half = 0.49 * MAX_CLOUD_EXTENT_M
+    half = 0.49 * MAX_SCENE_EXTENT_M
     req = _low_object_request()
     req.scene_points_m.CopyFrom(to_ndarray(np.array([[half] * 3, [-half, -half, 0.03]])))
     assert run_map(req).stats.generated > 0
