@@ -311,10 +311,15 @@ def cmd_scorer(args: argparse.Namespace) -> int:
             check_objects(objects, args.split)
         except ValueError as e:
             raise SystemExit(f"adavlg scorer gen-data --objects: {e}") from e
-    stats = gen_data(out, hands, args.trials or 1000, args.per_shard, args.workers,
-                     args.address, args.seed, split=args.split,
-                     candidates_from=args.candidates_from, scenes=args.scenes,
-                     objects=objects)
+    from services.scorer.cluster import ClusterError
+
+    try:
+        stats = gen_data(out, hands, args.trials or 1000, args.per_shard, args.workers,
+                         args.address, args.seed, split=args.split,
+                         candidates_from=args.candidates_from, scenes=args.scenes,
+                         objects=objects)
+    except ClusterError as e:
+        raise SystemExit(f"adavlg scorer gen-data {e}") from e
     print(json.dumps({"hands": hands, **stats}, indent=2))
     return 0
 

@@ -533,8 +533,20 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
         if scenes != "single":
             raise ValueError("objects: only single-object scenes take listed objects")
         check_objects(objects, split)  # before any trial runs
-    ray.init(address=address, num_cpus=None if address else workers,
-             include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+    if address:  # a running cluster: it must answer, and run trials as this machine would
+        from services.scorer.cluster import check_nodes, connect
+
+        connect(address)
+        try:
+            nodes = check_nodes(hands)
+        except Exception:
+            ray.shutdown()
+            raise
+        print(f"  Ray cluster at {address}: {nodes} node(s) hold this commit's trial code",
+              file=sys.stderr)
+    else:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                 ignore_reinit_error=True)
     remote = ray.remote(num_cpus=1)(run_shard)
     shards_per_hand = len(objects) if objects else max(1, -(-trials // per_shard))
     todo = []

@@ -118,3 +118,54 @@ def test_bad_gen_data_flags_stop_before_any_trial(tmp_path: Path, flags: list[st
                           timeout=120)
     assert done.returncode != 0 and names in done.stderr
     assert not out.exists()  # nothing written, no Ray started
+
+
+def test_a_cluster_runs_the_shards_only_when_every_node_holds_the_same_trial_code(
+        tmp_path: Path) -> None:
+    """`--address`: a head started apart (its own cwd and hands directory) runs the shards;
+    a hand whose files differ on the node stops the run before any shard, naming the hand."""
+    import shutil
+    import tempfile
+
+    from services.hands.registry import BUILTIN_DIR
+    from tests.helpers import free_ports
+
+    driver_hands, node_hands = tmp_path / "driver_hands", tmp_path / "node_hands"
+    for root, extra in ((driver_hands, ""), (node_hands, "edited on the node")):
+        shutil.copytree(BUILTIN_DIR / "parallel", root / "parallel")
+        (root / "twin").mkdir()  # listed (URDF + spec), never loaded: refused before that
+        (root / "twin" / "hand.urdf").write_text("<robot name='twin'/>" + extra)
+        (root / "twin" / "spec.yaml").write_text("name: twin\n")
+    (port,) = free_ports(1)
+    ray_env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
+    temp_dir = tempfile.mkdtemp(prefix="adavlg-ray-", dir="/tmp")  # short: Ray's sockets
+    head = subprocess.Popen(
+        [str(Path(sys.executable).with_name("ray")), "start", "--head", "--block",
+         f"--port={port}", "--num-cpus=1", "--include-dashboard=false",
+         f"--temp-dir={temp_dir}"], cwd=tmp_path, start_new_session=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env={**ray_env, "ADAVLG_HANDS_DIR": str(node_hands)})
+    try:
+        def gen(hands: str) -> subprocess.CompletedProcess:
+            return subprocess.run(
+                [sys.executable, "-m", "services.cli", "scorer", "gen-data", "--hands", hands,
+                 "--trials", "2", "--per-shard", "2", "--split", "train", "--seed", "7",
+                 "--address", f"127.0.0.1:{port}", "--out", str(tmp_path / "data")],
+                cwd=ROOT, capture_output=True, text=True, timeout=300,
+                env={**ray_env, "ADAVLG_HANDS_DIR": str(driver_hands)})
+
+        deadline = time.monotonic() + 120
+        while (done := gen("parallel")).returncode != 0 and "no Ray head" in done.stderr:
+            assert time.monotonic() < deadline, "the Ray head did not come up"
+            time.sleep(1)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert json.loads(done.stdout)["shards"] == 1
+        assert len(list((tmp_path / "data" / "parallel").glob("shard_*.jsonl"))) == 1
+
+        refused = gen("twin")
+        assert refused.returncode != 0 and "differs in hand twin" in refused.stderr
+        assert not (tmp_path / "data" / "twin").exists()  # nothing written
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        head.wait(timeout=60)
+        shutil.rmtree(temp_dir, ignore_errors=True)
