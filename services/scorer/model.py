@@ -14,6 +14,7 @@ refuses a file whose format or tensors do not match it.
 
 from __future__ import annotations
 
+import os
 import pickle
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -253,8 +254,11 @@ class WeightsError(ValueError):
 
 
 def save_model(model: DecisionModel, path: Path) -> None:
+    """Atomically: a kill mid-write leaves the file that was there (the served weights)."""
+    tmp = path.with_name(path.name + ".tmp")
     torch.save({"format": FORMAT, "config": asdict(model.config),
-                "state_dict": model.state_dict()}, path)
+                "state_dict": model.state_dict()}, tmp)
+    os.replace(tmp, path)
 
 
 def load_model(path: Path) -> DecisionModel:

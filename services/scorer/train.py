@@ -9,6 +9,7 @@ for the learning rate and noise level, which the CLI sets (see the model card).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -371,20 +372,65 @@ def loss_weights(labels: np.ndarray, hands: np.ndarray, label_weights: str = "ba
     return w * len(labels) / max(w.sum(), 1e-12)
 
 
+def dataset_sha256(ds: HoiDataset) -> str:
+    """The arrays a model learns from, hashed: equal digests train equal models."""
+    h = hashlib.sha256()
+    for a in (ds.features, ds.mask, ds.labels, ds.up_grasp, ds.object_grasp, ds.counts):
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype}{a.shape}".encode())
+        h.update(a.data)
+    h.update("\0".join(ds.hands.tolist()).encode())
+    return h.hexdigest()
+
+
+def training_run_key(ds: HoiDataset, settings: dict[str, Any]) -> str:
+    """What decides a training run's weights: its data and every setting."""
+    return hashlib.sha256((dataset_sha256(ds) + json.dumps(settings, sort_keys=True,
+                                                           default=str)).encode()).hexdigest()
+
+
+def _save_checkpoint(path: Path, run_key: str, epochs_done: int, model: DecisionModel,
+                     opt: torch.optim.Optimizer, sched: Any, gen: torch.Generator) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save({"run_key": run_key, "epochs_done": epochs_done, "model": model.state_dict(),
+                "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                "generator": gen.get_state(), "torch_rng": torch.get_rng_state()}, tmp)
+    os.replace(tmp, path)  # a kill mid-write leaves the previous epoch's checkpoint
+
+
+def _load_checkpoint(path: Path, run_key: str) -> dict[str, Any] | None:
+    """The checkpoint of this very run, or None (absent, unreadable or another run's)."""
+    if not path.exists():
+        return None
+    try:
+        blob = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:  # a torn or foreign file: train from the start
+        print(f"  {path}: unreadable checkpoint ({type(exc).__name__}), starting over",
+              file=sys.stderr)
+        return None
+    if not isinstance(blob, dict) or blob.get("run_key") != run_key:
+        print(f"  {path}: checkpoint of other data or settings, starting over", file=sys.stderr)
+        return None
+    return blob
+
+
 def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 1e-3,
                 weight_decay: float = 0.05, seed: int = 0,
                 config: ModelConfig | None = None, coord_sigma_m: float = 0.005,
                 contact_dropout: float = 0.0, mirror: bool = False,
                 occlusion: float = 0.0, label_weights: str = "balanced",
                 outcomes: np.ndarray | None = None,
-                outcome_weight: float = 0.5) -> DecisionModel:
+                outcome_weight: float = 0.5, checkpoint: Path | None = None,
+                run_key: str = "") -> DecisionModel:
     """``contact_dropout``: each training sample loses a random fraction (uniform in [0, this])
     of its contacts, as a partial or noisy object cloud would lose them. ``mirror``: each
     sample is reflected at random in the grasp frame's yz and/or xz plane (see `reflect`).
     ``occlusion``: the probability that a sample is cut by a random plane (see `occlude`).
     ``label_weights``: see `loss_weights`. ``outcomes`` [N, config.outcome_heads] (see
     `outcome_labels`; NaN = no target): the extra heads' targets, their mean BCE added to the
-    label's with ``outcome_weight``."""
+    label's with ``outcome_weight``. ``checkpoint``: the run's state after each epoch goes
+    there, and a run with the same ``run_key`` (`training_run_key`) resumes from it,
+    giving the weights an uninterrupted run gives."""
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     model = DecisionModel(config)
@@ -408,8 +454,18 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
     Y = torch.from_numpy(ds.labels)
     C = torch.from_numpy(ds.counts.astype(np.float32))
     W = torch.from_numpy(loss_weights(ds.labels, ds.hands, label_weights))
+    start = 0
+    blob = _load_checkpoint(checkpoint, run_key) if checkpoint is not None else None
+    if blob is not None:
+        model.load_state_dict(blob["model"])
+        opt.load_state_dict(blob["optimizer"])
+        sched.load_state_dict(blob["scheduler"])
+        gen.set_state(blob["generator"])
+        torch.set_rng_state(blob["torch_rng"])
+        start = int(blob["epochs_done"])
+        print(f"  resuming {checkpoint} after epoch {start}/{epochs}", file=sys.stderr)
     t0 = time.monotonic()
-    for epoch in range(epochs):
+    for epoch in range(start, epochs):
         perm = torch.randperm(len(ds), generator=gen)
         total = 0.0
         model.train()
@@ -441,6 +497,8 @@ def train_model(ds: HoiDataset, epochs: int = 40, batch: int = 128, lr: float = 
             opt.step()
             sched.step()
             total += float(loss.detach()) * len(b)
+        if checkpoint is not None:
+            _save_checkpoint(checkpoint, run_key, epoch + 1, model, opt, sched, gen)
         print(f"\r  epoch {epoch + 1}/{epochs}  loss {total / len(ds):.4f}  "
               f"{time.monotonic() - t0:5.0f} s", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
@@ -573,12 +631,32 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
 
     of_hands = np.isin(ds.hands, hands)
     train = ds.subset(of_hands)
+    run_outcomes = None if outcomes is None else outcomes[of_hands]
+    run_key = training_run_key(train, {
+        "format": FORMAT, "hands": hands, "config": asdict(config), "epochs": epochs,
+        "lr": lr, "seed": seed, "coord_sigma_m": coord_sigma_m,
+        "contact_dropout": contact_dropout, "mirror": mirror, "occlusion": occlusion,
+        "label_weights": label_weights,
+        "outcomes": None if run_outcomes is None else hashlib.sha256(
+            np.ascontiguousarray(run_outcomes).data).hexdigest(),
+        "evals": {name: dataset_sha256(d) for name, d in sorted(evals.items())}})
+    card_path = out.with_suffix(".json")
+    if out.exists() and card_path.exists():
+        try:
+            done = json.loads(card_path.read_text())
+        except (OSError, ValueError):
+            done = {}
+        if done.get("run_key") == run_key:  # a rerun of a suite skips what it finished
+            print(f"  {out}: already trained on this data with these settings", file=sys.stderr)
+            return done
+    checkpoint = out.with_suffix(".ckpt")
+    out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     model = train_model(train, epochs=epochs, lr=lr, config=config,
                         coord_sigma_m=coord_sigma_m, contact_dropout=contact_dropout,
                         mirror=mirror, occlusion=occlusion, label_weights=label_weights,
-                        seed=seed, outcomes=None if outcomes is None else outcomes[of_hands])
-    out.parent.mkdir(parents=True, exist_ok=True)
+                        seed=seed, outcomes=run_outcomes, checkpoint=checkpoint,
+                        run_key=run_key)
     save_model(model, out)
     scored = {"train_fit": train, **evals}
     card = {
@@ -588,7 +666,7 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                               "positives": int(train.labels[train.hands == h].sum())}
                           for h in hands},
         "trials": len(train), "config": asdict(config), "epochs": epochs, "lr": lr,
-        "seed": seed,
+        "seed": seed, "run_key": run_key,
         "optimizer": "AdamW, weight decay 0.05, cosine schedule, batch 128",
         "loss": "BCE, every hand weighted alike; " + (
             "positives and negatives balanced per hand (beta under a 50 % prior)"
@@ -609,5 +687,8 @@ def train_with_card(ds: HoiDataset, hands: list[str], out: Path, config: ModelCo
                                         d.object_grasp, d.counts), d)
                  for name, d in scored.items() if len(d)},
     }
-    out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")
+    tmp = card_path.with_name(card_path.name + ".tmp")
+    tmp.write_text(json.dumps(card, indent=2) + "\n")
+    os.replace(tmp, card_path)
+    checkpoint.unlink(missing_ok=True)
     return card
