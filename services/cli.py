@@ -1,4 +1,4 @@
-"""The `adavlg` command: up, serve, probe, hands, bench, demo."""
+"""The `adavlg` command: up, serve, probe, sim, scorer, demo, hands, bench."""
 
 from __future__ import annotations
 

@@ -508,7 +508,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     register_sim(sub)
 
-    p = sub.add_parser("scorer", help="decision-model data (and, as it lands, training)")
+    p = sub.add_parser("scorer", help="decision model: trial data, training, evaluation")
     ss = p.add_subparsers(dest="scorer_command", required=True)
     g = ss.add_parser("gen-data", help="trial-and-error data on training objects, on Ray")
     g.add_argument("--trials", type=int, default=None, help="trials per hand (default 1000)")
