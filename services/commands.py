@@ -82,6 +82,16 @@ def check_bench_flags(args: argparse.Namespace) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from adavlg.client import AdavlgError
+
+    try:
+        return _bench(args)
+    except AdavlgError as exc:  # the stack went away mid-run: finished trials are kept
+        raise SystemExit(f"adavlg bench {args.bench_name}: stopped, the stack did not answer: "
+                         f"{exc}") from exc
+
+
+def _bench(args: argparse.Namespace) -> int:
     import sys
 
     args.argv_tail = sys.argv[3:] if len(sys.argv) > 3 else []

@@ -16,7 +16,7 @@ import numpy as np
 from adavlg.client import AdavlgError, GraspClient
 from sim_harness.cameras import render
 from sim_harness.execution import GraspCommand, HandAsset, execute_grasp
-from sim_harness.loop import target_body, views_from_frames
+from sim_harness.loop import stack_down, target_body, views_from_frames
 from sim_harness.scenes import generate_scene, load_scene_world
 
 
@@ -37,7 +37,9 @@ def calibrate_hand(client: GraspClient, hand: str, scenes: int, seed: int, level
         for t in types:
             try:
                 res = client.plan(views, hand, grasp_types=[t], max_candidates=4)
-            except AdavlgError:
+            except AdavlgError as exc:
+                if stack_down(exc):  # not a failed trial of this type: no trial at all
+                    raise
                 continue
             if not len(res):
                 continue

@@ -17,7 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from adavlg.client import AdavlgError, GraspClient, PlanResult, camera_view, cgr_array
+from adavlg.client import (
+    AdavlgError,
+    GatewayUnreachableError,
+    GraspClient,
+    PlanResult,
+    camera_view,
+    cgr_array,
+)
 from sim_harness.cameras import Frame, render
 from sim_harness.execution import (
     ExecutionOptions,
@@ -63,6 +70,12 @@ class TrialRecord:
     def failure_category(self) -> str:
         return {"no_candidate": "no_candidate", "initial_collision": "collision",
                 "dropped": "slip", "no_contact": "missed_target"}.get(self.outcome, "")
+
+
+def stack_down(exc: AdavlgError) -> bool:
+    """The gateway, or a backend it needs, was down: no trial took place. Such an error is
+    raised, never recorded as a ``no_candidate`` trial (a resumed run would reuse it)."""
+    return isinstance(exc, GatewayUnreachableError) or exc.status in ("UNAVAILABLE", 503)
 
 
 def views_from_frames(frames: list[Frame]) -> list[Any]:
@@ -222,6 +235,9 @@ def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, sc
             try:
                 rec = run_trial(client, asset, scene, mode=mode, image_dir=image_dir)
             except AdavlgError as exc:
+                if stack_down(exc):
+                    print(file=sys.stderr)  # end the progress line before the error
+                    raise
                 rec = TrialRecord(hand, split, level, s, mode, "no_candidate",
                                   request_id=exc.request_id)
             rec.scorer_weights = scorer_weights

@@ -57,3 +57,20 @@ def test_bench_refuses_hands_levels_and_counts_it_cannot_run(
     with pytest.raises(SystemExit, match=message):
         main([*argv, "--out", str(out)])
     assert not out.exists()
+
+
+@pytest.mark.parametrize("bench", ["clutter", "type-priors"])
+def test_a_stack_that_stops_answering_ends_a_bench_in_one_line(
+        bench: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import services.commands as commands
+    from adavlg.client import GatewayUnreachableError
+
+    def gone(*_: object) -> int:
+        raise GatewayUnreachableError("UNAVAILABLE", "gateway HTTP http://127.0.0.1:1/v1/grasps "
+                                                     "unreachable: [Errno 111]")
+
+    monkeypatch.setattr(commands, {"clutter": "bench_clutter",
+                                   "type-priors": "bench_type_priors"}[bench], gone)
+    with pytest.raises(SystemExit, match=f"adavlg bench {bench}: stopped, the stack did not "
+                                         "answer: UNAVAILABLE: gateway HTTP .* unreachable"):
+        main(["bench", bench, "--out", str(tmp_path / "b.json")])

@@ -5,22 +5,34 @@ Depends only on grpcio, protobuf, numpy and httpx so it installs on a robot PC.
 
 from __future__ import annotations
 
+import math
 import time
 import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
+from urllib.parse import quote
 
 import grpc
 import httpx
 import numpy as np
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 
-from adavlg.codecs import matrix_to_pose, poses_to_matrices, to_ndarray, vec3
+from adavlg.codecs import (
+    InvalidArgumentError,
+    matrix_to_pose,
+    poses_to_matrices,
+    to_ndarray,
+    vec3,
+)
 from adavlg.rich_status import field_violations
 from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, types_pb2
 
 MAX_MESSAGE_BYTES = 64 * 1024 * 1024
+UINT32_MAX = 2**32 - 1
+INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
+RIGID_TOL = 1e-3  # |R^T R - I| and |det R - 1| allowed in a camera pose (as codecs' quaternion)
+_BODY_SNIPPET_CHARS = 200  # how much of a non-JSON answer an error quotes
 _RANKING = {types_pb2.RANKING_CGR_PROBABILITY: "cgr_probability",
             types_pb2.RANKING_SCORER: "scorer", types_pb2.RANKING_UNSPECIFIED: "unspecified",
             types_pb2.RANKING_CGR_TYPE_PRIOR: "cgr_type_prior",
@@ -28,7 +40,11 @@ _RANKING = {types_pb2.RANKING_CGR_PROBABILITY: "cgr_probability",
 
 
 class AdavlgError(RuntimeError):
-    """An error answered by the gateway (HTTP problem+json or gRPC status)."""
+    """An error answered by the gateway (HTTP problem+json or gRPC status).
+
+    ``status`` is the HTTP status (int) or the gRPC code name (str); ``errors`` the field
+    violations, each ``{"field": ..., "description": ...}``, from either transport.
+    """
 
     def __init__(self, status: int | str, detail: str, request_id: str = "",
                  errors: Sequence[dict[str, str]] = ()) -> None:
@@ -36,16 +52,24 @@ class AdavlgError(RuntimeError):
         self.detail = detail
         self.request_id = request_id
         self.errors = list(errors)
-        fields = "; ".join(f"{e['field']}: {e['description']}" for e in self.errors)
-        super().__init__(f"{status}: {detail}" + (f" [{fields}]" if fields else "")
+        fields = "; ".join(f"{e.get('field', '')}: {e.get('description', '')}"
+                           for e in self.errors)
+        super().__init__(f"{status}: {detail}"
+                         + (f" [{fields}]" if fields and fields != detail else "")
                          + (f" (request_id {request_id})" if request_id else ""))
+
+
+class GatewayUnreachableError(AdavlgError):
+    """The gateway did not answer at all (connection refused, unknown host, no route): the
+    request never reached it. ``status`` is ``"UNAVAILABLE"``; the message names the address."""
 
 
 @dataclass(frozen=True)
 class Readiness:
     ready: bool
-    down: list[str]
+    down: list[str]  # backends not SERVING; ["gateway"] when the gateway did not answer
     backends: dict[str, str]
+    error: str = ""  # why the gateway itself gave no readiness answer (e.g. unreachable)
 
 
 @dataclass
@@ -94,15 +118,32 @@ class PlanResult:
 def cgr_array(contact_points_m: np.ndarray, approaches: np.ndarray, baselines: np.ndarray,
               widths_m: np.ndarray, contact_probabilities: np.ndarray | None = None,
               ) -> types_pb2.ContactGraspArray:
-    """Pack N CGRs (world frame) into the contract's bulk form."""
-    n = len(widths_m)
-    probs = np.ones(n) if contact_probabilities is None else contact_probabilities
-    return types_pb2.ContactGraspArray(
-        contact_points_m=to_ndarray(np.asarray(contact_points_m, np.float32).reshape(n, 3)),
-        approaches=to_ndarray(np.asarray(approaches, np.float32).reshape(n, 3)),
-        baselines=to_ndarray(np.asarray(baselines, np.float32).reshape(n, 3)),
-        widths_m=to_ndarray(np.asarray(widths_m, np.float32).reshape(n)),
-        contact_probabilities=to_ndarray(np.asarray(probs, np.float32).reshape(n)))
+    """Pack N CGRs (world frame) into the contract's bulk form.
+
+    ``contact_points_m``, ``approaches``, ``baselines``: [N, 3]; ``widths_m`` and
+    ``contact_probabilities`` (default 1): [N]. Raises ``InvalidArgumentError`` naming the
+    argument whose shape disagrees; values (NaN, a non-unit approach, ...) are the gateway's
+    to judge, which names the CGR (``interface.cgrs[k].width_m``).
+    """
+    def f32(value: Any, name: str) -> np.ndarray:
+        return _numeric(value, name).astype(np.float32, copy=False)
+
+    widths = f32(widths_m, "widths_m")
+    if widths.ndim != 1:
+        raise InvalidArgumentError.single("widths_m", f"shape {list(widths.shape)}, expected [N]")
+    n = len(widths)
+    probs = (np.ones(n, np.float32) if contact_probabilities is None
+             else f32(contact_probabilities, "contact_probabilities"))
+    arrays = {"contact_points_m": (f32(contact_points_m, "contact_points_m"), (n, 3)),
+              "approaches": (f32(approaches, "approaches"), (n, 3)),
+              "baselines": (f32(baselines, "baselines"), (n, 3)),
+              "widths_m": (widths, (n,)), "contact_probabilities": (probs, (n,))}
+    for name, (arr, shape) in arrays.items():
+        if arr.shape != shape:
+            raise InvalidArgumentError.single(
+                name, f"shape {list(arr.shape)}, expected {list(shape)} (N = {n} from widths_m)")
+    return types_pb2.ContactGraspArray(**{name: to_ndarray(arr)
+                                          for name, (arr, _) in arrays.items()})
 
 
 def camera_view(depth_m: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray,
@@ -110,33 +151,160 @@ def camera_view(depth_m: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray,
                 camera_id: str = "") -> types_pb2.CameraView:
     """One calibrated view for the contract.
 
-    ``depth_m``: float32 [H, W] metres (0/NaN = missing); ``K``: 3x3 pinhole intrinsics in
-    pixels; ``T_world_camera``: 4x4 pose of the OpenCV camera frame (x right, y down,
-    z forward); ``rgb``: uint8 [H, W, 3]; ``instance_mask``: uint16 [H, W], 0 = background.
+    ``depth_m``: float [H, W] metres (0/NaN = missing), or uint16 [H, W] millimetres (sent
+    as such); ``K``: 3x3 pinhole intrinsics in pixels; ``T_world_camera``: 4x4 rigid pose of
+    the OpenCV camera frame (x right, y down, z forward); ``rgb``: uint8 [H, W, 3];
+    ``instance_mask``: integer [H, W] ids in 0..65535 (sent as uint16), 0 = background.
+    Raises ``InvalidArgumentError`` naming the argument (a ``ValueError``) instead of sending
+    what the gateway would refuse or misread.
     """
-    depth = np.asarray(depth_m, np.float32)
+    depth = _depth_array(depth_m)
     h, w = depth.shape
+    K_px = _finite_matrix(K, "K", (3, 3))
+    if not (K_px[0, 0] > 0 and K_px[1, 1] > 0):
+        raise InvalidArgumentError.single("K", f"fx = {K_px[0, 0]:g}, fy = {K_px[1, 1]:g} must "
+                                               "be > 0 (pixels)")
     view = types_pb2.CameraView(
         camera_id=camera_id, depth=to_ndarray(depth),
-        intrinsics=types_pb2.Intrinsics(fx=float(K[0][0]), fy=float(K[1][1]), cx=float(K[0][2]),
-                                        cy=float(K[1][2]), width=w, height=h),
-        camera_to_world=matrix_to_pose(np.asarray(T_world_camera, np.float64)))
+        intrinsics=types_pb2.Intrinsics(fx=float(K_px[0, 0]), fy=float(K_px[1, 1]),
+                                        cx=float(K_px[0, 2]), cy=float(K_px[1, 2]), width=w,
+                                        height=h),
+        camera_to_world=matrix_to_pose(_rigid_pose(T_world_camera, "T_world_camera")))
     if rgb is not None:
-        view.color.rgb.CopyFrom(to_ndarray(np.asarray(rgb, np.uint8)))
+        view.color.rgb.CopyFrom(to_ndarray(_image_array(rgb, "rgb", (h, w, 3), np.uint8)))
     if instance_mask is not None:
-        view.instance_mask.CopyFrom(to_ndarray(np.asarray(instance_mask, np.uint16)))
+        view.instance_mask.CopyFrom(to_ndarray(_image_array(instance_mask, "instance_mask",
+                                                            (h, w), np.uint16)))
     return view
 
 
+def _numeric(value: Any, name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value)
+    except ValueError as exc:  # ragged nested lists
+        raise InvalidArgumentError.single(name, f"not an array: {exc}") from exc
+    if arr.dtype.kind not in "biuf":
+        raise InvalidArgumentError.single(name, f"dtype {arr.dtype} is not numeric")
+    return arr
+
+
+def _float_array(value: Any, name: str, dtype: type[np.floating] = np.float64) -> np.ndarray:
+    arr = _numeric(value, name).astype(dtype, copy=False)
+    if not np.isfinite(arr).all():
+        bad = int(np.count_nonzero(~np.isfinite(arr)))
+        raise InvalidArgumentError.single(name, f"{bad} non-finite value(s) (NaN/inf)")
+    return arr
+
+
+def _finite_matrix(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    arr = _float_array(value, name)
+    if arr.shape != shape:
+        raise InvalidArgumentError.single(name, f"shape {list(arr.shape)}, expected "
+                                                f"{list(shape)}")
+    return arr
+
+
+def _rigid_pose(value: Any, name: str) -> np.ndarray:
+    """A finite 4x4 homogeneous matrix with a rotation block (no scale, shear or mirror)."""
+    T = _finite_matrix(value, name, (4, 4))
+    if np.abs(T[3] - (0.0, 0.0, 0.0, 1.0)).max() > RIGID_TOL:
+        raise InvalidArgumentError.single(name, f"last row {T[3].tolist()} is not [0, 0, 0, 1]")
+    R = T[:3, :3]
+    if (np.abs(R.T @ R - np.eye(3)).max() > RIGID_TOL
+            or abs(np.linalg.det(R) - 1.0) > RIGID_TOL):
+        raise InvalidArgumentError.single(
+            name, "rotation block is not a rotation (orthonormal, det +1): scaled, sheared or "
+                  "mirrored")
+    return T
+
+
+def _depth_array(value: Any) -> np.ndarray:
+    depth = _numeric(value, "depth_m")
+    if depth.ndim != 2 or 0 in depth.shape:
+        raise InvalidArgumentError.single("depth_m", f"shape {list(depth.shape)}, expected "
+                                                     "[H, W] with H, W > 0")
+    if depth.dtype == np.uint16:
+        return depth  # millimetres, as the contract allows
+    if depth.dtype.kind != "f":
+        raise InvalidArgumentError.single(
+            "depth_m", f"dtype {depth.dtype}: give float metres or uint16 millimetres")
+    return depth.astype(np.float32, copy=False)
+
+
+def _image_array(value: Any, name: str, shape: tuple[int, ...],
+                 dtype: type[np.unsignedinteger]) -> np.ndarray:
+    """An image of exactly ``shape`` whose integer values fit ``dtype`` (no silent wrap)."""
+    arr = _numeric(value, name)
+    if arr.shape != shape:
+        hint = " (drop alpha: rgb[..., :3])" if arr.shape == (*shape[:2], 4) else ""
+        raise InvalidArgumentError.single(
+            name, f"shape {list(arr.shape)}, expected {list(shape)} to match depth_m{hint}")
+    if arr.dtype == dtype:
+        return arr
+    info = np.iinfo(dtype)
+    if arr.dtype.kind not in "biu":
+        raise InvalidArgumentError.single(name, f"dtype {arr.dtype}: expected integer values "
+                                                f"{info.min}..{info.max} ({np.dtype(dtype)})")
+    if arr.size and (arr.min() < info.min or arr.max() > info.max):
+        raise InvalidArgumentError.single(name, f"values {arr.min()}..{arr.max()} outside "
+                                                f"{info.min}..{info.max} ({np.dtype(dtype)})")
+    return arr.astype(dtype)
+
+
+def _points_array(value: Any, name: str) -> np.ndarray:
+    pts = _float_array(value, name, np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise InvalidArgumentError.single(name, f"shape {list(pts.shape)}, expected [N, 3]")
+    return pts
+
+
+def _vector3(value: Any, name: str) -> types_pb2.Vec3:
+    v = _float_array(value, name)
+    if v.shape != (3,):
+        raise InvalidArgumentError.single(name, f"shape {list(v.shape)}, expected [3]")
+    return vec3(v)
+
+
+def _int_in(value: Any, name: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InvalidArgumentError.single(name, f"{value!r} is not an integer")
+    if not lo <= int(value) <= hi:
+        raise InvalidArgumentError.single(name, f"{value} is outside [{lo}, {hi}]")
+    return int(value)
+
+
+def _hand_name(hand: Any) -> str:
+    if not isinstance(hand, str) or not hand:
+        raise InvalidArgumentError.single("hand", f"{hand!r}: expected a hand name such as "
+                                                  "'allegro' (see list_hands())")
+    return hand
+
+
+def _snippet(resp: httpx.Response) -> str:
+    text = " ".join(resp.text.split())
+    return text[:_BODY_SNIPPET_CHARS] + ("..." if len(text) > _BODY_SNIPPET_CHARS else "")
+
+
 def _raise_for_problem(resp: httpx.Response) -> None:
+    """``AdavlgError`` for any non-2xx answer: problem+json as the gateway sends it, or what a
+    proxy in between sent (an HTML 502, plain text, JSON that is not a problem document)."""
     if resp.is_success:
         return
+    where = f"{resp.request.method} {resp.request.url}"
     try:
         body = resp.json()
     except ValueError:
-        body = {"detail": resp.text}
-    raise AdavlgError(resp.status_code, body.get("detail", ""), body.get("request_id", ""),
-                      body.get("errors", []))
+        ctype = resp.headers.get("content-type", "no content-type")
+        raise AdavlgError(resp.status_code, f"{where}: non-JSON answer ({ctype}): "
+                          f"{_snippet(resp)}") from None
+    if not isinstance(body, dict):
+        raise AdavlgError(resp.status_code, f"{where}: {_snippet(resp)}")
+    errors = body.get("errors")
+    errors = [{"field": str(e.get("field", "")), "description": str(e.get("description", ""))}
+              for e in errors if isinstance(e, dict)] if isinstance(errors, list) else []
+    detail = body.get("detail", "")
+    raise AdavlgError(resp.status_code, detail if isinstance(detail, str) and detail
+                      else f"{where}: {_snippet(resp)}", str(body.get("request_id", "")), errors)
 
 
 class GraspClient:
@@ -144,6 +312,18 @@ class GraspClient:
 
     def __init__(self, http_url: str = "http://127.0.0.1:8080",
                  grpc_target: str = "127.0.0.1:50050", timeout_s: float = 30.0) -> None:
+        if not isinstance(http_url, str) or not http_url.startswith(("http://", "https://")):
+            raise InvalidArgumentError.single(
+                "http_url", f"{http_url!r}: expected http://HOST:PORT (the gateway's HTTP API)")
+        if not isinstance(grpc_target, str) or not grpc_target \
+                or grpc_target.startswith(("http://", "https://")):
+            raise InvalidArgumentError.single(
+                "grpc_target", f"{grpc_target!r}: expected HOST:PORT (the gateway's gRPC port), "
+                               "without http://")
+        if isinstance(timeout_s, bool) or not isinstance(timeout_s, int | float) \
+                or not (math.isfinite(timeout_s) and timeout_s > 0):
+            raise InvalidArgumentError.single("timeout_s", f"{timeout_s!r}: expected a finite "
+                                                           "number of seconds > 0")
         self.http_url = http_url.rstrip("/")
         self.grpc_target = grpc_target
         self.timeout_s = timeout_s
@@ -173,59 +353,115 @@ class GraspClient:
             return False
 
     def readyz(self) -> Readiness:
-        """HTTP readiness: every backend SERVING, and which are not."""
-        resp = self._http.get("/readyz", timeout=5.0)
-        body = resp.json()
+        """HTTP readiness: every backend SERVING, and which are not.
+
+        Raises ``GatewayUnreachableError`` when nothing answers at ``http_url`` and
+        ``AdavlgError`` for an answer that is not the gateway's readiness document."""
+        resp = self._request("GET", "/readyz", timeout=5.0)
+        if resp.status_code not in (200, 503):
+            _raise_for_problem(resp)
+        body = self._json(resp)
+        if not isinstance(body, dict):
+            raise AdavlgError(resp.status_code, f"GET {self.http_url}/readyz: not a readiness "
+                                                f"document: {_snippet(resp)}")
         return Readiness(resp.status_code == 200, list(body.get("down", [])),
                          dict(body.get("backends", {})))
 
     def grpc_health(self, service: str = "") -> str:
         """gRPC health of the gateway ('' = the server, or 'adavlg.v1.GraspService')."""
-        resp = self._health.Check(health_pb2.HealthCheckRequest(service=service), timeout=2.0)
+        try:
+            resp = self._health.Check(health_pb2.HealthCheckRequest(service=service),
+                                      timeout=2.0)
+        except grpc.RpcError as exc:
+            if exc.code() == grpc.StatusCode.NOT_FOUND:
+                raise AdavlgError("NOT_FOUND", f"gRPC health of {self.grpc_target}: no service "
+                                               f"{service!r} (try '' or "
+                                               "'adavlg.v1.GraspService')") from exc
+            raise self._rpc_error(exc, "", 2.0) from exc
         return health_pb2.HealthCheckResponse.ServingStatus.Name(resp.status)
 
     def wait_ready(self, timeout_s: float = 60.0) -> Readiness:
-        """Poll readiness until ready or the timeout; returns the last answer."""
+        """Poll readiness until ready or the timeout; returns the last answer (``error`` says
+        why, when the gateway never answered)."""
         deadline = time.monotonic() + timeout_s
-        last = Readiness(False, [], {})
+        last = Readiness(False, ["gateway"], {}, f"no answer from {self.http_url}/readyz yet")
         while time.monotonic() < deadline:
             try:
                 last = self.readyz()
                 if last.ready:
                     return last
-            except httpx.HTTPError:
-                pass
+            except AdavlgError as exc:
+                last = Readiness(False, ["gateway"], {}, str(exc))
             time.sleep(0.25)
         return last
 
+    # --- transport ---------------------------------------------------------------------------
+    def _request(self, method: str, path: str, **kwargs: Any) -> httpx.Response:
+        """One HTTP call; transport failures become ``AdavlgError`` naming the URL."""
+        url = f"{self.http_url}{path}"
+        try:
+            return self._http.request(method, path, **kwargs)
+        except httpx.TimeoutException as exc:
+            timeout = kwargs.get("timeout", self.timeout_s)
+            raise AdavlgError("DEADLINE_EXCEEDED", f"{method} {url}: no answer within "
+                                                   f"{timeout:g} s") from exc
+        except httpx.HTTPError as exc:
+            raise GatewayUnreachableError(
+                "UNAVAILABLE", f"gateway HTTP {url} unreachable: "
+                               f"{exc or type(exc).__name__}") from exc
+
+    def _json(self, resp: httpx.Response) -> Any:
+        try:
+            return resp.json()
+        except ValueError:
+            ctype = resp.headers.get("content-type", "no content-type")
+            raise AdavlgError(resp.status_code, f"{resp.request.method} {resp.request.url}: "
+                              f"expected JSON from the adavlg gateway, got {ctype}: "
+                              f"{_snippet(resp)}") from None
+
+    def _get_json(self, path: str) -> Any:
+        resp = self._request("GET", path)
+        _raise_for_problem(resp)
+        return self._json(resp)
+
+    def _rpc_error(self, exc: grpc.RpcError, request_id: str, timeout_s: float) -> AdavlgError:
+        """The gateway's status as ``AdavlgError``; a channel that never reached the gateway
+        (no request id in the trailers) as ``GatewayUnreachableError`` naming the target."""
+        code, details = exc.code(), exc.details() or ""
+        trailing = exc.trailing_metadata() if hasattr(exc, "trailing_metadata") else None
+        from_gateway = any(k == "x-request-id" for k, _ in (trailing or ()))
+        if code == grpc.StatusCode.UNAVAILABLE and not from_gateway:
+            return GatewayUnreachableError("UNAVAILABLE", f"gateway gRPC {self.grpc_target} "
+                                                          f"unreachable: {details}", request_id)
+        if code == grpc.StatusCode.DEADLINE_EXCEEDED and not from_gateway:
+            return AdavlgError("DEADLINE_EXCEEDED", f"gateway gRPC {self.grpc_target}: no answer "
+                                                    f"within {timeout_s:g} s", request_id)
+        return AdavlgError(code.name, details, request_id, _violations(exc))
+
     # --- hands -------------------------------------------------------------------------------
     def list_hands(self) -> list[dict[str, Any]]:
-        resp = self._http.get("/v1/hands")
-        _raise_for_problem(resp)
-        return resp.json()
+        return self._get_json("/v1/hands")
 
     def get_hand(self, name: str) -> dict[str, Any]:
         """A hand's description including its URDF (``urdf``) and spec (``spec_yaml``)."""
-        resp = self._http.get(f"/v1/hands/{name}")
-        _raise_for_problem(resp)
-        return resp.json()
+        return self._get_json(f"/v1/hands/{quote(_hand_name(name), safe='')}")
 
     def grasp_types(self) -> list[dict[str, Any]]:
-        resp = self._http.get("/v1/grasp-types")
-        _raise_for_problem(resp)
-        return resp.json()
+        return self._get_json("/v1/grasp-types")
 
     # --- planning ----------------------------------------------------------------------------
     def plan_request(self, request: grasp_pb2.PlanGraspRequest,
                      request_id: str | None = None) -> PlanResult:
         """Send a prepared ``PlanGraspRequest`` over gRPC."""
+        if not isinstance(request, grasp_pb2.PlanGraspRequest):
+            raise InvalidArgumentError.single(
+                "request", f"{type(request).__name__}: expected adavlg.v1.PlanGraspRequest")
         rid = request_id or uuid.uuid4().hex
         try:
             resp = self._grasp.PlanGrasp(request, timeout=self.timeout_s,
                                          metadata=(("x-request-id", rid),))
         except grpc.RpcError as exc:
-            raise AdavlgError(exc.code().name, exc.details() or "", rid,
-                              _violations(exc)) from exc
+            raise self._rpc_error(exc, rid, self.timeout_s) from exc
         return PlanResult.from_proto(resp, request.hand)
 
     def plan(
@@ -239,18 +475,45 @@ class GraspClient:
         """Mode ``cluttered``: calibrated RGB-D views -> ranked grasps for ``hand``.
 
         Build views with ``camera_view``. ``target_pixel`` is (view_index, u, v); without a
-        target every object in the scene is a candidate.
+        target every object in the scene is a candidate. Arguments the gateway would refuse
+        raise ``InvalidArgumentError`` naming them before anything is sent.
         """
-        req = grasp_pb2.PlanGraspRequest(hand=hand, mode=grasp_pb2.GRASP_MODE_CLUTTERED,
-                                         views=list(views))
+        try:
+            views = list(views)
+        except TypeError:
+            raise InvalidArgumentError.single(
+                "views", f"{type(views).__name__}: expected a list of camera_view(...)") from None
+        if not views:
+            raise InvalidArgumentError.single("views", "at least one view is required (a list "
+                                                       "of camera_view(...))")
+        for i, view in enumerate(views):
+            if not isinstance(view, types_pb2.CameraView):
+                raise InvalidArgumentError.single(
+                    f"views[{i}]", f"{type(view).__name__}: build views with camera_view(...)")
+        req = grasp_pb2.PlanGraspRequest(hand=_hand_name(hand),
+                                         mode=grasp_pb2.GRASP_MODE_CLUTTERED, views=views)
+        if target_instance is not None and target_pixel is not None:
+            raise InvalidArgumentError.single("target_pixel", "give target_instance or "
+                                                              "target_pixel, not both")
         if target_instance is not None:
-            req.target.instance_id = target_instance
+            req.target.instance_id = _int_in(target_instance, "target_instance", INT32_MIN,
+                                             INT32_MAX)
         elif target_pixel is not None:
-            i, u, v = target_pixel
+            if not isinstance(target_pixel, Sequence) or len(target_pixel) != 3:
+                raise InvalidArgumentError.single("target_pixel", f"{target_pixel!r}: expected "
+                                                                  "(view_index, u, v)")
+            i, u, v = (_int_in(x, f"target_pixel[{k}]", 0, UINT32_MAX)
+                       for k, x in enumerate(target_pixel))
+            if i >= len(views):
+                raise InvalidArgumentError.single(
+                    "target_pixel[0]", f"view index {i}, but there are {len(views)} view(s)")
             req.target.pixel.CopyFrom(types_pb2.PixelTarget(view_index=i, u=u, v=v))
         if workspace_m is not None:
-            req.workspace.min_m.CopyFrom(vec3(workspace_m[0]))
-            req.workspace.max_m.CopyFrom(vec3(workspace_m[1]))
+            if not isinstance(workspace_m, Sequence) or len(workspace_m) != 2:
+                raise InvalidArgumentError.single("workspace_m", "expected (min_xyz_m, "
+                                                                 "max_xyz_m)")
+            req.workspace.min_m.CopyFrom(_vector3(workspace_m[0], "workspace_m[0]"))
+            req.workspace.max_m.CopyFrom(_vector3(workspace_m[1], "workspace_m[1]"))
         _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
                    max_approach_angle_deg)
         return self.plan_request(req, request_id)
@@ -262,18 +525,33 @@ class GraspClient:
         max_candidates: int = 0, approach_cone_axis: Sequence[float] | None = None,
         max_approach_angle_deg: float = 0.0, request_id: str | None = None,
     ) -> PlanResult:
-        """Mode ``interface``: object cloud + CGRs (world frame) -> ranked hand grasps."""
-        req = grasp_pb2.PlanGraspRequest(hand=hand, mode=grasp_pb2.GRASP_MODE_INTERFACE)
-        req.interface.object.points_m.CopyFrom(to_ndarray(np.asarray(object_points_m,
-                                                                      np.float32)))
+        """Mode ``interface``: object cloud + CGRs (world frame) -> ranked hand grasps.
+
+        ``object_points_m``, ``object_normals``, ``scene_points_m``: [N, 3]; ``cgrs`` from
+        ``cgr_array``. Malformed arguments raise ``InvalidArgumentError`` naming them."""
+        req = grasp_pb2.PlanGraspRequest(hand=_hand_name(hand),
+                                         mode=grasp_pb2.GRASP_MODE_INTERFACE)
+        points = _points_array(object_points_m, "object_points_m")
+        req.interface.object.points_m.CopyFrom(to_ndarray(points))
         if object_normals is not None:
-            req.interface.object.normals.CopyFrom(to_ndarray(np.asarray(object_normals,
-                                                                         np.float32)))
+            normals = _points_array(object_normals, "object_normals")
+            if len(normals) != len(points):
+                raise InvalidArgumentError.single(
+                    "object_normals", f"{len(normals)} normals for {len(points)} points")
+            req.interface.object.normals.CopyFrom(to_ndarray(normals))
+        if not isinstance(cgrs, types_pb2.ContactGraspArray):
+            raise InvalidArgumentError.single(
+                "cgrs", f"{type(cgrs).__name__}: build it with cgr_array(...)")
         req.interface.cgrs.CopyFrom(cgrs)
         if scene_points_m is not None:
-            req.scene_points_m.CopyFrom(to_ndarray(np.asarray(scene_points_m, np.float32)))
+            req.scene_points_m.CopyFrom(to_ndarray(_points_array(scene_points_m,
+                                                                 "scene_points_m")))
         if table_z_m is not None:
-            req.table_z_m = table_z_m
+            z_m = _float_array(table_z_m, "table_z_m")
+            if z_m.shape != ():
+                raise InvalidArgumentError.single("table_z_m", f"{table_z_m!r}: expected one "
+                                                               "number (metres)")
+            req.table_z_m = float(z_m)
         _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
                    max_approach_angle_deg)
         return self.plan_request(req, request_id)
@@ -281,11 +559,29 @@ class GraspClient:
 
 def _constrain(c: types_pb2.GraspConstraints, grasp_types: Sequence[str], max_candidates: int,
                approach_cone_axis: Sequence[float] | None, max_approach_angle_deg: float) -> None:
+    if isinstance(grasp_types, str) or not all(isinstance(t, str) and t for t in grasp_types):
+        raise InvalidArgumentError.single(
+            "grasp_types", f"{grasp_types!r}: expected a list of grasp type names, e.g. "
+                           "['Large_Diameter']")
     c.grasp_types.extend(grasp_types)
-    c.max_candidates = max_candidates
-    if approach_cone_axis is not None:
-        c.approach_cone_axis.CopyFrom(vec3(approach_cone_axis))
-        c.max_approach_angle_deg = max_approach_angle_deg
+    c.max_candidates = _int_in(max_candidates, "max_candidates", 0, UINT32_MAX)
+    angle = max_approach_angle_deg
+    if isinstance(angle, bool) or not isinstance(angle, int | float | np.floating):
+        raise InvalidArgumentError.single("max_approach_angle_deg", f"{angle!r} is not a number")
+    if approach_cone_axis is None:
+        if angle != 0:
+            raise InvalidArgumentError.single(
+                "max_approach_angle_deg", "needs approach_cone_axis (e.g. (0, 0, -1) for "
+                                          "approaches from above)")
+        return
+    axis = _vector3(approach_cone_axis, "approach_cone_axis")
+    if axis.x == axis.y == axis.z == 0:
+        raise InvalidArgumentError.single("approach_cone_axis", "must be a non-zero 3-vector")
+    if not (math.isfinite(angle) and 0 < angle <= 180):
+        raise InvalidArgumentError.single("max_approach_angle_deg",
+                                          f"{angle} is outside (0, 180] (degrees)")
+    c.approach_cone_axis.CopyFrom(axis)
+    c.max_approach_angle_deg = angle
 
 
 def _violations(exc: grpc.RpcError) -> list[dict[str, str]]:
