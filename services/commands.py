@@ -79,6 +79,7 @@ def check_bench_flags(args: argparse.Namespace) -> None:
         raise SystemExit(f"--level: unknown level(s) {', '.join(unknown)}; known: "
                          f"{', '.join(CLUTTER_LEVELS)}")
     counts_or_exit((("--scenes", args.scenes), ("--repeats", args.repeats)))
+    _in_range_or_exit(args, {"arm-error-mm": (0.0, 50.0), "arm-error-deg": (0.0, 30.0)})
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -219,7 +220,9 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     table_skim = env_str("ADAVLG_MAPPER_TABLE_SKIM", TABLE_SKIM)
     # and perception's instance segmentation
     segmentation = env_str("ADAVLG_PERCEPTION_SEGMENTATION", DEFAULT_SEGMENTATION)
-    settings = {"robust_top": robust_top, "table_skim": table_skim, "segmentation": segmentation}
+    settings = {"robust_top": robust_top, "table_skim": table_skim, "segmentation": segmentation,
+                # the robot's, not the stack's: how far the executed pose misses the planned one
+                "arm_error_m_deg": [args.arm_error_mm / 1000, args.arm_error_deg]}
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -239,32 +242,44 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                     summary["robust_top"] = robust_top
                 summary["table_skim"] = table_skim
                 summary["segmentation"] = segmentation
+                summary["arm_error_mm"], summary["arm_error_deg"] = (args.arm_error_mm,
+                                                                     args.arm_error_deg)
                 rows.append(summary)
-    key = ("hand", "level", "split", "mode", "ranking")
+
+    def row_key(r: dict[str, Any]) -> tuple:  # rows from before the arm error: none
+        return (*(r.get(k) for k in ("hand", "level", "split", "mode", "ranking")),
+                r.get("arm_error_mm", 0.0), r.get("arm_error_deg", 0.0))
+
     previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
-    fresh = {tuple(r[k] for k in key) for r in rows}
-    kept = [r for r in previous if tuple(r.get(k) for k in key) not in fresh]
+    fresh = {row_key(r) for r in rows}
+    kept = [r for r in previous if row_key(r) not in fresh]
     result = {"bench": "clutter", **run_provenance(), "seed": args.seed,
               "command": " ".join(["adavlg", "bench", "clutter", *args.argv_tail]),
               "rows": kept + rows}
     out.write_text(json.dumps(result, indent=2) + "\n")
     tables = []
-    for ranking in sorted({r["ranking"] for r in result["rows"]}, key=lambda x: x != "scorer"):
-        for split in sorted({r["split"] for r in result["rows"] if r["ranking"] == ranking}):
-            sub = [r for r in result["rows"] if (r["ranking"], r["split"]) == (ranking, split)]
-            models = sorted({r.get("scorer_weights", "") for r in sub} - {""})
-            robust = sorted({r.get("robust_top", 0) for r in sub} - {0})
-            models += [f"top {', '.join(map(str, robust))} re-ranked by mean beta at shifted "
-                       "poses"] if robust else []
-            skims = sorted({r.get("table_skim", "off") for r in sub} - {"off"})
-            models += [f"mapper table-skim depth: {', '.join(skims)}"] if skims else []
-            segs = sorted({r.get("segmentation", "euclidean") for r in sub} - {"euclidean"})
-            models += [f"{', '.join(segs)} segmentation"] if segs else []
-            by = f" (model {', '.join(models)})" if models else (
-                "" if ranking == "cgr_type_prior" else " (an earlier model)")
-            tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "
-                                              f"success (trials), ranking {ranking}{by}, "
-                                              f"mode {sub[0]['mode']}"))
+    groups = sorted({(r["ranking"], r["split"], r.get("arm_error_mm", 0.0),
+                      r.get("arm_error_deg", 0.0)) for r in result["rows"]},
+                    key=lambda g: (g[0] != "scorer", *g))
+    for ranking, split, error_mm, error_deg in groups:
+        sub = [r for r in result["rows"] if (r["ranking"], r["split"], r.get("arm_error_mm", 0.0),
+                                             r.get("arm_error_deg", 0.0))
+               == (ranking, split, error_mm, error_deg)]
+        models = sorted({r.get("scorer_weights", "") for r in sub} - {""})
+        robust = sorted({r.get("robust_top", 0) for r in sub} - {0})
+        models += [f"top {', '.join(map(str, robust))} re-ranked by mean beta at shifted "
+                   "poses"] if robust else []
+        skims = sorted({r.get("table_skim", "off") for r in sub} - {"off"})
+        models += [f"mapper table-skim depth: {', '.join(skims)}"] if skims else []
+        segs = sorted({r.get("segmentation", "euclidean") for r in sub} - {"euclidean"})
+        models += [f"{', '.join(segs)} segmentation"] if segs else []
+        by = f" (model {', '.join(models)})" if models else (
+            "" if ranking == "cgr_type_prior" else " (an earlier model)")
+        arm = (f", arm error {error_mm:g} mm / {error_deg:g}°" if error_mm or error_deg
+               else "")
+        tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "
+                                          f"success (trials), ranking {ranking}{by}, "
+                                          f"mode {sub[0]['mode']}{arm}"))
     md = "\n".join(tables)
     out.with_suffix(".md").write_text(md)
     print(md)
@@ -667,4 +682,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    choices=["scorer", "scorer_type_prior", "cgr_type_prior"],
                    help="clutter: rank by the decision model, or by CGR x type prior (the "
                         "fallback without a scorer model)")
+    p.add_argument("--arm-error-mm", type=float, default=0.0,
+                   help="clutter: the executed hand pose misses the planned one by this much "
+                        "(mm, random direction per hand and scene), as an arm would")
+    p.add_argument("--arm-error-deg", type=float, default=0.0,
+                   help="clutter: ... and is turned by this much (degrees, random axis)")
     p.set_defaults(func=cmd_bench)

@@ -118,8 +118,37 @@ def draw_grasp_png(world: World, asset: HandAsset, command: GraspCommand, frames
     Image.fromarray(np.concatenate(shots, axis=1)).save(path)
 
 
+def with_arm_error(command: GraspCommand, error_m: float, error_deg: float,
+                   rng: np.random.Generator) -> GraspCommand:
+    """The command as an arm that misses by exactly ``error_m`` and ``error_deg`` executes
+    it: the base turned about a random axis through its origin and moved in a random
+    direction, the pre-grasp carried along rigidly, so the approach stays the planned one
+    relative to the hand."""
+    from dataclasses import replace
+
+    from sim_harness.transforms import random_unit_vectors, turn_and_shift
+
+    axis, shift = random_unit_vectors(rng, (2,))
+    base = command.T_world_base[None]
+    return replace(
+        command,
+        T_world_base=turn_and_shift(base, axis[None], shift[None], error_deg, error_m)[0],
+        T_world_pregrasp=turn_and_shift(command.T_world_pregrasp[None], axis[None], shift[None],
+                                        error_deg, error_m, pivot_m=base[:, :3, 3])[0])
+
+
+def arm_error_rng(hand: str, scene_seed: int) -> np.random.Generator:
+    """One draw per (hand, scene): every ranking and model meets the same arm error."""
+    import zlib
+
+    return np.random.default_rng([scene_seed, zlib.crc32(hand.encode())])
+
+
 def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str = "cluttered",
-              image_dir: Path | None = None) -> TrialRecord:
+              image_dir: Path | None = None,
+              arm_error: tuple[float, float] = (0.0, 0.0)) -> TrialRecord:
+    """One top-1 trial. ``arm_error`` (m, deg): the executed pose misses the planned one by
+    exactly that much (`with_arm_error`); the picture shows the planned grasp."""
     world = load_scene_world(scene)
     rec = TrialRecord(asset.name, scene.split, scene.level, scene.seed, mode, "no_candidate")
     try:
@@ -154,6 +183,8 @@ def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str 
             draw_grasp_png(world, asset, command, frames, path)
             rec.image = str(path)
         obstacles = [world.table_id, world.plane_id, *(b for b in world.object_ids if b != body)]
+        if any(arm_error):
+            command = with_arm_error(command, *arm_error, arm_error_rng(asset.name, scene.seed))
         outcome: ExecutionResult = execute_grasp(world.client_id, asset, command, body, obstacles)
         rec.outcome, rec.lift_height_m = outcome.outcome, outcome.lift_height_m
         return rec
@@ -197,7 +228,7 @@ def summarise(records: list[TrialRecord]) -> dict[str, Any]:
 
 # The stack's planning settings before trial records kept them (the defaults of the time).
 LEGACY_SETTINGS: dict[str, Any] = {"robust_top": 0, "table_skim": "off",
-                                   "segmentation": "euclidean"}
+                                   "segmentation": "euclidean", "arm_error_m_deg": [0.0, 0.0]}
 
 
 def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, scenes: int,
@@ -233,7 +264,8 @@ def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, sc
         if rec is None:
             scene = generate_scene(split, level, s)
             try:
-                rec = run_trial(client, asset, scene, mode=mode, image_dir=image_dir)
+                rec = run_trial(client, asset, scene, mode=mode, image_dir=image_dir,
+                                arm_error=tuple(settings["arm_error_m_deg"]))
             except AdavlgError as exc:
                 if stack_down(exc):
                     print(file=sys.stderr)  # end the progress line before the error

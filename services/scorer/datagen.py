@@ -381,17 +381,13 @@ def jittered_bases(records: list[dict[str, Any]], jitter_m: float = 0.0,
     ``jitter_deg`` about its own origin and then moved by ``jitter_m`` (m), in random
     directions drawn from ``seed`` and the object: the poses `replay_outcomes` runs, so a
     model can be scored at exactly the poses a replay labelled."""
-    from scipy.spatial.transform import Rotation
+    from sim_harness.transforms import random_unit_vectors, turn_and_shift
 
     r0 = records[0]
     rng = np.random.default_rng([seed, r0["object_seed"], zlib.crc32(r0["object_kind"].encode())])
-    direction = rng.normal(size=(len(records), 2, 3))  # per trial: turn axis, shift direction
-    direction /= np.linalg.norm(direction, axis=2, keepdims=True)
+    direction = random_unit_vectors(rng, (len(records), 2))  # per trial: turn axis, shift
     T = np.array([r["T_world_base"] for r in records], dtype=np.float64).reshape(-1, 4, 4)
-    turn = Rotation.from_rotvec(direction[:, 0] * np.radians(jitter_deg)).as_matrix()
-    T[:, :3, :3] = turn @ T[:, :3, :3]
-    T[:, :3, 3] += direction[:, 1] * jitter_m
-    return T
+    return turn_and_shift(T, direction[:, 0], direction[:, 1], jitter_deg, jitter_m)
 
 
 def replay_outcomes(records: list[dict[str, Any]], jitter_m: float = 0.0,
