@@ -14,18 +14,18 @@ import numpy as np
 
 from adavlg.client import AdavlgError, GraspClient
 from sim_harness.cameras import render
-from sim_harness.execution import GraspCommand, HandAsset, execute_grasp
-from sim_harness.loop import draw_grasp_png, target_body, views_from_frames
+from sim_harness.execution import ExecutionOptions, GraspCommand, HandAsset, execute_grasp
+from sim_harness.loop import (
+    draw_grasp_png,
+    picture_cameras,
+    render_pictures,
+    target_body,
+    views_from_frames,
+)
 from sim_harness.scenes import generate_scene, load_scene_world
 
 DEMO_SPLIT, DEMO_LEVEL, DEMO_SEED = "heldout", "random", 1_000_003
 DEMO_HANDS = ("allegro", "inspire", "dh3", "parallel")
-
-
-def _save_png(rgbs: list[np.ndarray], path: Path) -> None:
-    from PIL import Image
-
-    Image.fromarray(np.concatenate(rgbs, axis=1)).save(path)
 
 
 def main_job(client: GraspClient, out_dir: Path) -> int:
@@ -60,15 +60,16 @@ def main_job(client: GraspClient, out_dir: Path) -> int:
                                 g.source.contact_point_m.z])
             body = target_body(world, contact)
             grasp_png = out_dir / f"{hand}_grasp.png"
-            draw_grasp_png(world, asset, command, frames, grasp_png)
+            draw_grasp_png(world, asset, command, frames, grasp_png, contact)
+            # after the hold the hand (and what it holds) is lift_m higher
+            lift = np.array([0.0, 0.0, ExecutionOptions().lift_m])
+            lifted = picture_cameras(frames, contact + lift)
             lift_png = out_dir / f"{hand}_lift.png"
             obstacles = [world.table_id, world.plane_id,
                          *(b for b in world.object_ids if b != body)]
             outcome = execute_grasp(
                 world.client_id, asset, command, body, obstacles,
-                after_hold=lambda w=world, f=frames, path=lift_png: _save_png(
-                    [render(w.client_id, f[0].camera).rgb, render(w.client_id, f[2].camera).rgb],
-                    path))
+                after_hold=lambda w=world, c=lifted, path=lift_png: render_pictures(w, c, path))
             print(f"  {hand:<9} {outcome.outcome:<17} {g.grasp_type:<20} score {g.score:.2f} "
                   f"on {world.objects[body].spec.kind:<12} lift {outcome.lift_height_m:+.3f} m"
                   f" | {len(result)} grasps, ranking {result.ranking}, plan {result.total_ms:.0f}"

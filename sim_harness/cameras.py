@@ -12,7 +12,7 @@ Rendering uses PyBullet's CPU `ER_TINY_RENDERER` (no GPU on these machines).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -160,6 +160,30 @@ def look_at(
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, eye
     return T
+
+
+def picture_camera(camera: Camera, scale: float = 2.0) -> Camera:
+    """The same camera with ``scale`` times the pixels (same pose and field of view), for
+    pictures people look at; what the stack is sent stays the rig's resolution."""
+    k = camera.intrinsics
+    fov_y_deg = float(np.rad2deg(2 * np.arctan(0.5 * k.height / k.fy)))
+    return replace(camera, name=f"{camera.name}@x{scale:g}", intrinsics=Intrinsics.from_fov(
+        round(k.width * scale), round(k.height * scale), fov_y_deg))
+
+
+def closeup_camera(target_m: np.ndarray, toward_m: np.ndarray, distance_m: float = 0.35,
+                   elevation_deg: float = 35.0, width: int = 480, height: int = 360,
+                   fov_y_deg: float = 45.0) -> Camera:
+    """A camera ``distance_m`` from ``target_m`` (a grasp's contact), on the side of
+    ``toward_m`` (e.g. an overview camera's eye) at ``elevation_deg`` above the horizontal."""
+    target = np.asarray(target_m, dtype=np.float64)
+    side = np.asarray(toward_m, dtype=np.float64)[:2] - target[:2]
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0.0])
+    el = np.deg2rad(elevation_deg)
+    eye = target + distance_m * np.array([side[0] * np.cos(el), side[1] * np.cos(el),
+                                          np.sin(el)])
+    return Camera("closeup", Intrinsics.from_fov(width, height, fov_y_deg),
+                  look_at(eye, target), near_m=0.02, far_m=3.0)
 
 
 def make_rig(spec: RigSpec = RigSpec(), table_top_z_m: float = 0.0) -> list[Camera]:

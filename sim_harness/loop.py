@@ -25,7 +25,7 @@ from adavlg.client import (
     camera_view,
     cgr_array,
 )
-from sim_harness.cameras import Frame, render
+from sim_harness.cameras import Camera, Frame, closeup_camera, picture_camera, render
 from sim_harness.execution import (
     ExecutionOptions,
     ExecutionResult,
@@ -103,19 +103,33 @@ def oracle_interface(world: World, body: int, spacing_points: int = 3000,
     return np.asarray(pts, np.float32), np.asarray(mesh.face_normals[faces], np.float32)
 
 
-def draw_grasp_png(world: World, asset: HandAsset, command: GraspCommand, frames: list[Frame],
-                   path: Path) -> None:
-    """Scene from two cameras with the hand placed at the chosen grasp, side by side."""
+def picture_cameras(frames: list[Frame], contact_m: np.ndarray) -> list[Camera]:
+    """What a grasp picture shows, side by side: the first rig camera and the top-down one at
+    1.5x their pixels, and a close-up of the grasp's contact from the first camera's side."""
+    first, top = frames[0].camera, frames[-1].camera
+    return [picture_camera(first, 1.5), picture_camera(top, 1.5),
+            closeup_camera(contact_m, first.T_world_camera[:3, 3])]
+
+
+def render_pictures(world: World, cameras: list[Camera], path: Path) -> None:
     from PIL import Image
 
+    Image.fromarray(np.concatenate([render(world.client_id, c).rgb for c in cameras],
+                                   axis=1)).save(path)
+
+
+def draw_grasp_png(world: World, asset: HandAsset, command: GraspCommand, frames: list[Frame],
+                   path: Path, contact_m: np.ndarray | None = None) -> None:
+    """The scene with the hand placed at the chosen grasp (`picture_cameras`; without
+    ``contact_m`` the close-up looks at the hand's base)."""
     hand = LoadedHand(world.client_id, asset, command, ExecutionOptions())
     try:
         hand.teleport(command.T_world_base)
         hand.set_joints(command.q_grasp)
-        shots = [render(world.client_id, f.camera).rgb for f in (frames[0], frames[-1])]
+        render_pictures(world, picture_cameras(
+            frames, command.T_world_base[:3, 3] if contact_m is None else contact_m), path)
     finally:
         hand.remove()
-    Image.fromarray(np.concatenate(shots, axis=1)).save(path)
 
 
 def with_arm_error(command: GraspCommand, error_m: float, error_deg: float,
@@ -180,7 +194,7 @@ def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str 
         if image_dir is not None:
             image_dir.mkdir(parents=True, exist_ok=True)
             path = image_dir / f"{asset.name}_{scene.level}_{scene.seed}.png"
-            draw_grasp_png(world, asset, command, frames, path)
+            draw_grasp_png(world, asset, command, frames, path, contact)
             rec.image = str(path)
         obstacles = [world.table_id, world.plane_id, *(b for b in world.object_ids if b != body)]
         if any(arm_error):

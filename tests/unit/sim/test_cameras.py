@@ -118,3 +118,23 @@ def test_depth_noise_is_seeded_and_drops_out() -> None:
     assert 0.03 < dropped < 0.07
     valid = a[10:][a[10:] > 0]
     assert np.std(valid / 0.8 - 1) == pytest.approx(0.01, rel=0.1)
+
+
+def test_picture_cameras_keep_the_pose_and_view_and_the_closeup_looks_at_the_contact() -> None:
+    import numpy as np
+
+    from sim_harness.cameras import Camera, Intrinsics, closeup_camera, look_at, picture_camera
+
+    cam = Camera("cam0", Intrinsics.from_fov(320, 240, 60.0),
+                 look_at(np.array([0.5, 0.5, 0.6]), np.zeros(3)))
+    big = picture_camera(cam, 1.5)
+    assert (big.intrinsics.width, big.intrinsics.height) == (480, 360)
+    assert big.intrinsics == Intrinsics.from_fov(480, 360, 60.0)  # same field of view
+    np.testing.assert_array_equal(big.T_world_camera, cam.T_world_camera)
+    contact = np.array([0.1, -0.05, 0.03])
+    near = closeup_camera(contact, cam.T_world_camera[:3, 3], distance_m=0.35)
+    eye, axis = near.T_world_camera[:3, 3], near.T_world_camera[:3, 2]
+    assert abs(np.linalg.norm(eye - contact) - 0.35) < 1e-12
+    np.testing.assert_allclose(eye + axis * 0.35, contact, atol=1e-12)  # optical axis hits it
+    assert eye[2] > contact[2]  # from above, on the overview camera's side
+    assert np.dot(eye[:2] - contact[:2], cam.T_world_camera[:2, 3] - contact[:2]) > 0
