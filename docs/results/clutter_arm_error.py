@@ -3,6 +3,8 @@
 ranking's trials at no error. Reporting only: nothing is chosen on held-out objects.
 
     python docs/results/clutter_arm_error.py    # table on stdout, clutter_arm_error.png
+
+Written up in `arm_error.md`.
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ def load() -> dict[tuple[str, float, float], dict[tuple[str, str, int], bool]]:
     for line in RECORDS.read_text().splitlines():
         r = json.loads(line)
         m, deg = r.get("settings", {}).get("arm_error_m_deg", [0.0, 0.0])
-        runs[(r["ranking"], round(m * 1000, 3), deg)][(r["hand"], r["level"], r["scene_seed"])] \
+        # a trial without candidates names no ranking: the model it asked for tells which run
+        ranking = r["ranking"] or ("scorer_type_prior" if r.get("scorer_weights")
+                                   else "cgr_type_prior")
+        runs[(ranking, round(m * 1000, 3), deg)][(r["hand"], r["level"], r["scene_seed"])] \
             = r["outcome"] == "success"
     return runs
 
@@ -55,7 +60,9 @@ def plot(runs: dict[tuple[str, float, float], dict[tuple[str, str, int], bool]])
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    colours = dict(zip((*HANDS, "all"), ("tab:blue", "tab:orange", "tab:green", "tab:red",
+                                          "black"), strict=True))
+    fig, ax = plt.subplots(figsize=(8.5, 4))
     for ranking, style in (("scorer_type_prior", "-o"), ("cgr_type_prior", "--s")):
         keys = sorted(k for k in runs if k[0] == ranking)
         if not keys:
@@ -66,11 +73,11 @@ def plot(runs: dict[tuple[str, float, float], dict[tuple[str, str, int], bool]])
                 mine = [ok for (h, _, _), ok in runs[k].items() if hand in ("all", h)]
                 xs.append(f"{k[1]:g} mm / {k[2]:g}°")
                 ys.append(100 * sum(mine) / len(mine))
-            ax.plot(xs, ys, style, label=f"{hand}, {ranking}",
-                    linewidth=2.5 if hand == "all" else 1, alpha=1 if hand == "all" else 0.6)
+            ax.plot(xs, ys, style, label=f"{hand}, {ranking}", color=colours[hand],
+                    linewidth=2.5 if hand == "all" else 1, alpha=1 if hand == "all" else 0.7)
     ax.set_xlabel("arm error (executed pose vs planned)")
     ax.set_ylabel("top-1 success, held-out clutter (%)")
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(HERE / "clutter_arm_error.png", dpi=120)
