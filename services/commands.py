@@ -265,7 +265,9 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
         sub = [r for r in result["rows"] if (r["ranking"], r["split"], r.get("arm_error_mm", 0.0),
                                              r.get("arm_error_deg", 0.0))
                == (ranking, split, error_mm, error_deg)]
-        models = sorted({r.get("scorer_weights", "") for r in sub} - {""})
+        weights = sorted({r.get("scorer_weights", "") for r in sub} - {""})
+        models = [f"model {', '.join(weights)}"] if weights else (
+            [] if ranking == "cgr_type_prior" else ["an earlier model"])
         robust = sorted({r.get("robust_top", 0) for r in sub} - {0})
         models += [f"top {', '.join(map(str, robust))} re-ranked by mean beta at shifted "
                    "poses"] if robust else []
@@ -273,8 +275,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
         models += [f"mapper table-skim depth: {', '.join(skims)}"] if skims else []
         segs = sorted({r.get("segmentation", "euclidean") for r in sub} - {"euclidean"})
         models += [f"{', '.join(segs)} segmentation"] if segs else []
-        by = f" (model {', '.join(models)})" if models else (
-            "" if ranking == "cgr_type_prior" else " (an earlier model)")
+        by = f" ({', '.join(models)})" if models else ""
         arm = (f", arm error {error_mm:g} mm / {error_deg:g}°" if error_mm or error_deg
                else "")
         tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "
