@@ -425,18 +425,7 @@ class GraspClient:
         return self._json(resp)
 
     def _rpc_error(self, exc: grpc.RpcError, request_id: str, timeout_s: float) -> AdavlgError:
-        """The gateway's status as ``AdavlgError``; a channel that never reached the gateway
-        (no request id in the trailers) as ``GatewayUnreachableError`` naming the target."""
-        code, details = exc.code(), exc.details() or ""
-        trailing = exc.trailing_metadata() if hasattr(exc, "trailing_metadata") else None
-        from_gateway = any(k == "x-request-id" for k, _ in (trailing or ()))
-        if code == grpc.StatusCode.UNAVAILABLE and not from_gateway:
-            return GatewayUnreachableError("UNAVAILABLE", f"gateway gRPC {self.grpc_target} "
-                                                          f"unreachable: {details}", request_id)
-        if code == grpc.StatusCode.DEADLINE_EXCEEDED and not from_gateway:
-            return AdavlgError("DEADLINE_EXCEEDED", f"gateway gRPC {self.grpc_target}: no answer "
-                                                    f"within {timeout_s:g} s", request_id)
-        return AdavlgError(code.name, details, request_id, _violations(exc))
+        return rpc_error(exc, "gateway", self.grpc_target, request_id, timeout_s)
 
     # --- hands -------------------------------------------------------------------------------
     def list_hands(self) -> list[dict[str, Any]]:
@@ -582,6 +571,23 @@ def _constrain(c: types_pb2.GraspConstraints, grasp_types: Sequence[str], max_ca
                                           f"{angle} is outside (0, 180] (degrees)")
     c.approach_cone_axis.CopyFrom(axis)
     c.max_approach_angle_deg = angle
+
+
+def rpc_error(exc: grpc.RpcError, service: str, target: str, request_id: str,
+              timeout_s: float) -> AdavlgError:
+    """A gRPC failure as ``AdavlgError``: the service's status with its field violations, or,
+    when the call never reached an adavlg server (no request id in the trailers), a
+    ``GatewayUnreachableError`` / deadline naming ``service`` and ``target``."""
+    code, details = exc.code(), exc.details() or ""
+    trailing = exc.trailing_metadata() if hasattr(exc, "trailing_metadata") else None
+    answered = any(k == "x-request-id" for k, _ in (trailing or ()))
+    if code == grpc.StatusCode.UNAVAILABLE and not answered:
+        return GatewayUnreachableError("UNAVAILABLE", f"{service} gRPC {target} unreachable: "
+                                                      f"{details}", request_id)
+    if code == grpc.StatusCode.DEADLINE_EXCEEDED and not answered:
+        return AdavlgError("DEADLINE_EXCEEDED", f"{service} gRPC {target}: no answer within "
+                                                f"{timeout_s:g} s", request_id)
+    return AdavlgError(code.name, details, request_id, _violations(exc))
 
 
 def _violations(exc: grpc.RpcError) -> list[dict[str, str]]:
