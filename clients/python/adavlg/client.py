@@ -273,6 +273,17 @@ def _int_in(value: Any, name: str, lo: int, hi: int) -> int:
     return int(value)
 
 
+def _items(value: Any, n: int) -> list[Any] | None:
+    """The ``n`` items of a tuple, list or numpy array, or None for anything else."""
+    if isinstance(value, str | bytes):
+        return None
+    try:
+        items = list(value)
+    except TypeError:
+        return None
+    return items if len(items) == n else None
+
+
 def _hand_name(hand: Any) -> str:
     if not isinstance(hand, str) or not hand:
         raise InvalidArgumentError.single("hand", f"{hand!r}: expected a hand name such as "
@@ -488,21 +499,23 @@ class GraspClient:
             req.target.instance_id = _int_in(target_instance, "target_instance", INT32_MIN,
                                              INT32_MAX)
         elif target_pixel is not None:
-            if not isinstance(target_pixel, Sequence) or len(target_pixel) != 3:
+            parts = _items(target_pixel, 3)
+            if parts is None:
                 raise InvalidArgumentError.single("target_pixel", f"{target_pixel!r}: expected "
                                                                   "(view_index, u, v)")
             i, u, v = (_int_in(x, f"target_pixel[{k}]", 0, UINT32_MAX)
-                       for k, x in enumerate(target_pixel))
+                       for k, x in enumerate(parts))
             if i >= len(views):
                 raise InvalidArgumentError.single(
                     "target_pixel[0]", f"view index {i}, but there are {len(views)} view(s)")
             req.target.pixel.CopyFrom(types_pb2.PixelTarget(view_index=i, u=u, v=v))
         if workspace_m is not None:
-            if not isinstance(workspace_m, Sequence) or len(workspace_m) != 2:
+            corners = _items(workspace_m, 2)
+            if corners is None:
                 raise InvalidArgumentError.single("workspace_m", "expected (min_xyz_m, "
                                                                  "max_xyz_m)")
-            req.workspace.min_m.CopyFrom(_vector3(workspace_m[0], "workspace_m[0]"))
-            req.workspace.max_m.CopyFrom(_vector3(workspace_m[1], "workspace_m[1]"))
+            req.workspace.min_m.CopyFrom(_vector3(corners[0], "workspace_m[0]"))
+            req.workspace.max_m.CopyFrom(_vector3(corners[1], "workspace_m[1]"))
         _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
                    max_approach_angle_deg)
         return self.plan_request(req, request_id)

@@ -205,3 +205,26 @@ def test_get_hand_keeps_the_name_inside_the_hand_path() -> None:
 def test_plan_request_refuses_what_is_not_a_plan_request(client: GraspClient) -> None:
     with pytest.raises(InvalidArgumentError, match="request: CameraView: expected"):
         client.plan_request(types_pb2.CameraView())  # type: ignore[arg-type]
+
+
+def test_numpy_targets_and_workspaces_are_sent_like_tuples() -> None:
+    # Robot code hands over numpy arrays; refusing them as "not (view_index, u, v)" would be
+    # a regression from the SDK that unpacked any iterable.
+    sent: list[Any] = []
+
+    class _Capture:
+        def PlanGrasp(self, request: Any, **kwargs: object) -> Any:
+            sent.append(request)
+            from adavlg.v1 import grasp_pb2
+            return grasp_pb2.PlanGraspResponse()
+
+    with GraspClient("http://127.0.0.1:9", "127.0.0.1:9") as c:
+        c._grasp = _Capture()  # type: ignore[assignment]
+        c.plan([VIEW], "allegro", target_pixel=np.array([0, 12, 7]),
+               workspace_m=np.array([[-0.3, -0.3, 0.0], [0.3, 0.3, 0.4]]))
+        c.plan([VIEW], "allegro", target_pixel=(0, 12, 7), workspace_m=((-0.3, -0.3, 0.0),
+                                                                        (0.3, 0.3, 0.4)))
+    assert sent[0] == sent[1]
+    px = sent[0].target.pixel
+    assert (px.view_index, px.u, px.v) == (0, 12, 7)
+    assert sent[0].workspace.max_m.z == pytest.approx(0.4)
