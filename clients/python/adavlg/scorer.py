@@ -88,7 +88,8 @@ class ScorerClient:
     """gRPC client of ``ScorerService`` (default port 50054; ``ADAVLG_SCORER_ADDR``)."""
 
     def __init__(self, target: str = "127.0.0.1:50054", timeout_s: float = 30.0) -> None:
-        if not isinstance(target, str) or not target or "://" in target:
+        if not isinstance(target, str) or not target or target.startswith(("http://",
+                                                                            "https://")):
             raise InvalidArgumentError.single("target", f"{target!r}: expected HOST:PORT of the "
                                                         "scorer's gRPC port")
         if isinstance(timeout_s, bool) or not isinstance(timeout_s, int | float) \
