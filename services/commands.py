@@ -469,13 +469,29 @@ def cmd_scorer_train(args: argparse.Namespace) -> int:
 
 
 def cmd_scorer_eval(args: argparse.Namespace) -> int:
-    from services.scorer.train import build_dataset, evaluate, load_records, predict
+    """Accuracy and ROC-AUC per hand of a model on a root's trials, with the ROC-AUC of the two
+    analytic baselines on the same trials (e.g. for a hand just added, before any training)."""
+    import numpy as np
+
+    from services.scorer.train import (
+        build_dataset,
+        evaluate,
+        force_closure_score,
+        load_records,
+        predict,
+        roc_auc,
+    )
 
     model = weights_or_exit(Path(args.weights))
     trial_shards_or_exit(Path(args.data))
     ds = build_dataset(load_records(Path(args.data)))
     rows = evaluate(predict(model, ds.features, ds.mask, ds.up_grasp, ds.object_grasp,
                              ds.counts), ds)
+    for name, score in (("cgr_probability", ds.cgr_probability),
+                        ("force_closure", force_closure_score(ds))):
+        for hand, row in rows.items():
+            sel = (ds.hands == hand) & np.isfinite(score)
+            row[f"{name}_auc"] = roc_auc(score[sel], ds.labels[sel]) if sel.any() else None
     print(json.dumps({"weights": args.weights, "data": args.data, "per_hand": rows}, indent=2))
     return 0
 

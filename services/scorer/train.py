@@ -579,6 +579,8 @@ def force_closure_score(ds: HoiDataset) -> np.ndarray:
     friction mu iff both normals lie within atan(mu) of the line c_i -> c_j; the score is the
     cosine of the smaller of the two angles of the best pair (1 = perfectly antipodal).
     """
+    if len(ds) == 0:  # nothing to score (reshape(0, -1) below would be ambiguous)
+        return np.zeros(0, np.float32)
     p = ds.features[..., 0:3]
     n = ds.features[..., 3:6]
     d = p[:, None, :, :] - p[:, :, None, :]  # c_j - c_i, [N, M, M, 3]

@@ -74,3 +74,20 @@ def test_a_stack_that_stops_answering_ends_a_bench_in_one_line(
     with pytest.raises(SystemExit, match=f"adavlg bench {bench}: stopped, the stack did not "
                                          "answer: UNAVAILABLE: gateway HTTP .* unreachable"):
         main(["bench", bench, "--out", str(tmp_path / "b.json")])
+
+
+def test_scorer_eval_reports_the_baselines_beside_the_model(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+    import shutil
+
+    from tests.helpers import ROOT
+
+    (tmp_path / "parallel").mkdir()
+    shards = sorted((ROOT / "data/scorer/v2/heldout/parallel").glob("shard_*.jsonl"))
+    shutil.copy(next(p for p in shards if p.stat().st_size), tmp_path / "parallel")
+    shutil.copy(shards[0], tmp_path / "parallel" / "shard_empty.jsonl")  # may hold no trial
+    assert main(["scorer", "eval", "--data", str(tmp_path)]) == 0
+    row = json.loads(capsys.readouterr().out)["per_hand"]["parallel"]
+    assert row["trials"] > 0 and 0.0 <= row["accuracy"] <= 1.0
+    assert {"auc", "cgr_probability_auc", "force_closure_auc"} <= row.keys()

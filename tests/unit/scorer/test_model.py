@@ -382,3 +382,8 @@ def test_outcome_heads_learn_their_own_targets_and_beta_stays_the_first_logit(tm
     assert roc_auc(both[:, 0].numpy(), test.labels) > 0.9
     save_model(model, tmp_path / "graded.pt")
     assert load_model(tmp_path / "graded.pt").config.outcome_heads == 1
+
+
+def test_force_closure_of_no_trials_is_empty_not_an_error() -> None:
+    empty = _synthetic(0, np.random.default_rng(0))
+    assert force_closure_score(empty).shape == (0,)
