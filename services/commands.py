@@ -189,7 +189,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
 
     Rows of other rankings already in ``out`` are kept, so one file holds the comparison."""
     from adavlg.client import GraspClient
-    from services.gateway.orchestrator import ROBUST_TOP
+    from services.gateway.orchestrator import ROBUST_TOP, load_type_priors
     from services.mapper.server import TABLE_SKIM
     from services.perception.instances import DEFAULT_SEGMENTATION
     from services.runtime.config import env_int, env_str, gateway_http_url, service_addr
@@ -223,6 +223,11 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     settings = {"robust_top": robust_top, "table_skim": table_skim, "segmentation": segmentation,
                 # the robot's, not the stack's: how far the executed pose misses the planned one
                 "arm_error_m_deg": [args.arm_error_mm / 1000, args.arm_error_deg]}
+    # A hand without measured type priors is ranked without them: the gateway's fallback.
+    priors = load_type_priors()
+    expected = {h: args.ranking if h in priors or args.ranking == "scorer" else
+                {"scorer_type_prior": "scorer", "cgr_type_prior": "cgr_probability"}[args.ranking]
+                for h in hands}
     rows = []
     with running_stack(env=env) as _, GraspClient(gateway_http_url(), service_addr("gateway"),
                                                   timeout_s=120) as client:
@@ -230,13 +235,14 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
             for level in levels:
                 summary, _ = run_clutter_bench(client, hand, split, level, args.scenes,
                                                args.seed, mode=args.mode, image_dir=image_dir,
-                                               records_path=records_path, ranking=args.ranking,
+                                               records_path=records_path,
+                                               ranking=expected[hand],
                                                scorer_weights=weights, settings=settings)
-                if summary["ranking"] not in ("", args.ranking):
-                    raise SystemExit(f"asked for ranking {args.ranking}, the stack ranked by "
+                if summary["ranking"] not in ("", expected[hand]):
+                    raise SystemExit(f"asked for ranking {expected[hand]}, the stack ranked by "
                                      f"{summary['ranking']}: restart it (or stop it and let "
                                      "the bench start its own)")
-                summary["ranking"] = args.ranking
+                summary["ranking"] = expected[hand]
                 if weights:
                     summary["scorer_weights"] = weights
                     summary["robust_top"] = robust_top
@@ -267,7 +273,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                == (ranking, split, error_mm, error_deg)]
         weights = sorted({r.get("scorer_weights", "") for r in sub} - {""})
         models = [f"model {', '.join(weights)}"] if weights else (
-            [] if ranking == "cgr_type_prior" else ["an earlier model"])
+            [] if ranking.startswith("cgr_") else ["an earlier model"])
         robust = sorted({r.get("robust_top", 0) for r in sub} - {0})
         models += [f"top {', '.join(map(str, robust))} re-ranked by mean beta at shifted "
                    "poses"] if robust else []

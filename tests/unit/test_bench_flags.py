@@ -91,3 +91,42 @@ def test_scorer_eval_reports_the_baselines_beside_the_model(
     row = json.loads(capsys.readouterr().out)["per_hand"]["parallel"]
     assert row["trials"] > 0 and 0.0 <= row["accuracy"] <= 1.0
     assert {"auc", "cgr_probability_auc", "force_closure_auc"} <= row.keys()
+
+
+def test_bench_clutter_takes_the_gateways_fallback_for_a_hand_without_type_priors(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A hand added as data has no measured type priors, so the gateway ranks it by beta alone
+    # ("scorer"); the bench used to stop with "restart the stack" after its first level.
+    import contextlib
+    import json
+
+    import adavlg.client
+    import services.gateway.orchestrator as orchestrator
+    import services.stack
+    import sim_harness.loop as loop
+
+    hands = tmp_path / "hands" / "newhand"
+    hands.mkdir(parents=True)
+    (hands / "hand.urdf").write_text("<robot name='newhand'/>")
+    (hands / "spec.yaml").write_text("name: newhand\n")
+    monkeypatch.setenv("ADAVLG_HANDS_DIR", str(tmp_path / "hands"))
+    monkeypatch.setattr(services.stack, "running_stack", lambda **kw: contextlib.nullcontext())
+    monkeypatch.setattr(adavlg.client, "GraspClient",
+                        lambda *a, **kw: contextlib.nullcontext())
+    monkeypatch.setattr(orchestrator, "load_type_priors", lambda: {"parallel": {}})
+    asked: list[tuple[str, str]] = []
+
+    def bench(client: object, hand: str, split: str, level: str, *a: object,
+              ranking: str = "", **kw: object) -> tuple[dict, list]:
+        asked.append((hand, ranking))
+        served = "scorer" if hand == "newhand" else "scorer_type_prior"
+        return ({"hand": hand, "level": level, "split": split, "mode": "cluttered",
+                 "ranking": served, "trials": 1, "success_rate": 1.0, "failures": {}}, [])
+
+    monkeypatch.setattr(loop, "run_clutter_bench", bench)
+    out = tmp_path / "c.json"
+    assert main(["bench", "clutter", "--hand", "newhand,parallel", "--level", "loose",
+                 "--scenes", "1", "--out", str(out)]) == 0
+    assert asked == [("newhand", "scorer"), ("parallel", "scorer_type_prior")]
+    rows = {r["hand"]: r["ranking"] for r in json.loads(out.read_text())["rows"]}
+    assert rows == {"newhand": "scorer", "parallel": "scorer_type_prior"}
