@@ -63,6 +63,7 @@ def test_a_robot_scores_its_own_grasps_and_a_hand_far_away_scores_low(scorer_tar
                      np.array([[1, 0, 0, 0.5], [0, 1, 0, 0.5], [0, 0, 1, 0.5], [0, 0, 0, 1.0]]),
                      list(grasps[0].joint_names), list(grasps[0].joint_positions), width_m=0.04)
     with ScorerClient(scorer_target) as scorer:
+        assert scorer.health() == "SERVING"
         result = scorer.score("parallel", pts, [*grasps, far], object_normals=nrm,
                               request_id="sdk-1")
     assert len(result) == len(grasps) + 1 and result.request_id == "sdk-1"

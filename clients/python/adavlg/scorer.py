@@ -25,6 +25,7 @@ from typing import Any
 
 import grpc
 import numpy as np
+from grpc_health.v1 import health_pb2, health_pb2_grpc
 
 from adavlg.client import MAX_MESSAGE_BYTES, _float_array, _hand_name, _points_array, rpc_error
 from adavlg.codecs import InvalidArgumentError, from_ndarray, matrix_to_pose, to_ndarray
@@ -101,6 +102,16 @@ class ScorerClient:
             ("grpc.max_receive_message_length", MAX_MESSAGE_BYTES),
             ("grpc.max_send_message_length", MAX_MESSAGE_BYTES)])
         self._scorer = scorer_pb2_grpc.ScorerServiceStub(self._channel)
+        self._health = health_pb2_grpc.HealthStub(self._channel)
+
+    def health(self, service: str = "adavlg.v1.ScorerService") -> str:
+        """gRPC health of the scorer ('SERVING' once its model is loaded)."""
+        try:
+            resp = self._health.Check(health_pb2.HealthCheckRequest(service=service),
+                                      timeout=2.0)
+        except grpc.RpcError as exc:
+            raise rpc_error(exc, "scorer", self.target, "", 2.0) from exc
+        return health_pb2.HealthCheckResponse.ServingStatus.Name(resp.status)
 
     def close(self) -> None:
         self._channel.close()
