@@ -166,16 +166,29 @@ def bench_type_priors(args: argparse.Namespace, out: Path) -> int:
     doc = calibration_document(results, args.scenes, seed, run_provenance(),
                                level=args.level or "random")
     doc["command"] = " ".join(["adavlg", "bench", "type-priors", *args.argv_tail])
+    # Hands this run did not measure keep theirs, in the result and in the served file (a run
+    # for one new hand used to drop every other hand's priors); each hand names its run.
+    for d in doc["hands"].values():
+        d["command"], d["commit"] = doc["command"], doc["commit"]
+    earlier = json.loads(out.read_text()) if out.is_file() else {}
+    doc["hands"] = {**{h: {"command": earlier.get("command", ""),
+                           "commit": earlier.get("commit", ""), **d}
+                       for h, d in earlier.get("hands", {}).items()}, **doc["hands"]}
     out.write_text(json.dumps(doc, indent=2) + "\n")
-    # The gateway's pre-scorer ranking reads the priors from its package.
+    # The gateway's pre-scorer ranking reads the priors from its package (or
+    # $ADAVLG_TYPE_PRIORS, as it does).
     from services.gateway.orchestrator import TYPE_PRIORS_PATH
+    from services.runtime.config import env_str
 
-    TYPE_PRIORS_PATH.write_text(json.dumps(
+    served_path = Path(env_str("ADAVLG_TYPE_PRIORS", str(TYPE_PRIORS_PATH)))
+    served = json.loads(served_path.read_text()) if served_path.is_file() else {}
+    served_hands = {**served.get("hands", {}),
+                    **{h: {"priors": doc["hands"][h]["priors"]} for h in results}}
+    served_path.write_text(json.dumps(
         {"source": str(out), "split": "train", "commit": doc["commit"],
-         "hands": {h: {"priors": d["priors"]} for h, d in doc["hands"].items()}},
-        indent=2) + "\n")
+         "hands": served_hands}, indent=2) + "\n")
     lines = ["| hand | type | trials | successes | prior |", "|---|---|---|---|---|"]
-    for h, d in doc["hands"].items():
+    for h, d in doc["hands"].items():  # every hand of the merged result
         for t, c in d["counts"].items():
             lines.append(f"| {h} | {t} | {c['trials']} | {c['successes']} | "
                          f"{d['priors'][t]:.2f} |")

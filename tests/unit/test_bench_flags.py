@@ -130,3 +130,34 @@ def test_bench_clutter_takes_the_gateways_fallback_for_a_hand_without_type_prior
     assert asked == [("newhand", "scorer"), ("parallel", "scorer_type_prior")]
     rows = {r["hand"]: r["ranking"] for r in json.loads(out.read_text())["rows"]}
     assert rows == {"newhand": "scorer", "parallel": "scorer_type_prior"}
+
+
+def test_type_priors_for_one_hand_keep_every_other_hands_priors(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # `bench type-priors --hand X` used to rewrite the served priors with X's alone, so the
+    # gateway silently lost the type priors of every other hand.
+    import contextlib
+    import json
+
+    import adavlg.client
+    import services.stack
+    import sim_harness.calibrate as calibrate
+
+    served = tmp_path / "served_priors.json"
+    served.write_text(json.dumps({"hands": {"dh3": {"priors": {"pose1": 0.8}}}}))
+    out = tmp_path / "type_priors.json"
+    out.write_text(json.dumps({"command": "adavlg bench type-priors", "commit": "abc",
+                               "hands": {"dh3": {"counts": {}, "priors": {"pose1": 0.8}}}}))
+    monkeypatch.setenv("ADAVLG_TYPE_PRIORS", str(served))
+    monkeypatch.setattr(services.stack, "running_stack", lambda **kw: contextlib.nullcontext())
+    monkeypatch.setattr(adavlg.client, "GraspClient",
+                        lambda *a, **kw: contextlib.nullcontext())
+    monkeypatch.setattr(calibrate, "calibrate_hand", lambda client, hand, *a, **kw: {
+        "Prismatic_2_Finger": {"trials": 8, "successes": 6}})
+    assert main(["bench", "type-priors", "--hand", "parallel", "--scenes", "1",
+                 "--out", str(out)]) == 0
+    hands = json.loads(served.read_text())["hands"]
+    assert hands["dh3"] == {"priors": {"pose1": 0.8}}
+    assert hands["parallel"]["priors"]["Prismatic_2_Finger"] == pytest.approx(0.7)
+    result = json.loads(out.read_text())["hands"]
+    assert set(result) == {"dh3", "parallel"} and result["dh3"]["commit"] == "abc"
