@@ -557,13 +557,14 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
     pending = {remote.remote(h, s, per_shard, seed, split, candidates_from, scenes,
                              objects[s] if objects else None): (h, s, path)
                for h, s, path in todo}
-    t0, done_trials, positives = time.monotonic(), 0, 0
+    t0, done_trials, positives, short = time.monotonic(), 0, 0, 0
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1)
         _, _, path = pending.pop(ready[0])
         records = ray.get(ready[0])
         write_shard(path, records)
         done_trials += len(records)
+        short += len(records) < per_shard
         positives += sum(r["label"] for r in records)
         rate = done_trials / max(time.monotonic() - t0, 1e-9)
         print(f"\r  shards {len(todo) - len(pending)}/{len(todo)}  trials {done_trials}  "
@@ -572,5 +573,9 @@ def gen_data(out_dir: Path, hands: list[str], trials: int, per_shard: int, worke
     print(file=sys.stderr)
     ray.shutdown()
     elapsed = time.monotonic() - t0
+    if short:  # a shard runs what the mapper finds on its object, up to per_shard
+        print(f"  {short} of {len(todo)} shards ran fewer than {per_shard} trials: their "
+              "objects gave fewer candidates than that", file=sys.stderr)
     return {"trials": done_trials, "positives": positives, "seconds": elapsed,
-            "trials_per_s": done_trials / max(elapsed, 1e-9), "shards": len(todo)}
+            "trials_per_s": done_trials / max(elapsed, 1e-9), "shards": len(todo),
+            "short_shards": short}

@@ -159,7 +159,8 @@ def test_a_cluster_runs_the_shards_only_when_every_node_holds_the_same_trial_cod
             assert time.monotonic() < deadline, "the Ray head did not come up"
             time.sleep(1)
         assert done.returncode == 0, done.stderr[-2000:]
-        assert json.loads(done.stdout)["shards"] == 1
+        stats = json.loads(done.stdout)
+        assert stats["shards"] == 1 and 0 <= stats["short_shards"] <= 1
         assert len(list((tmp_path / "data" / "parallel").glob("shard_*.jsonl"))) == 1
 
         refused = gen("twin")
