@@ -326,22 +326,11 @@ class GraspClient:
         if not isinstance(http_url, str) or not http_url.startswith(("http://", "https://")):
             raise InvalidArgumentError.single(
                 "http_url", f"{http_url!r}: expected http://HOST:PORT (the gateway's HTTP API)")
-        if not isinstance(grpc_target, str) or not grpc_target \
-                or grpc_target.startswith(("http://", "https://")):
-            raise InvalidArgumentError.single(
-                "grpc_target", f"{grpc_target!r}: expected HOST:PORT (the gateway's gRPC port), "
-                               "without http://")
-        if isinstance(timeout_s, bool) or not isinstance(timeout_s, int | float) \
-                or not (math.isfinite(timeout_s) and timeout_s > 0):
-            raise InvalidArgumentError.single("timeout_s", f"{timeout_s!r}: expected a finite "
-                                                           "number of seconds > 0")
+        self._channel = grpc_channel(grpc_target, "grpc_target", "the gateway's", timeout_s)
         self.http_url = http_url.rstrip("/")
         self.grpc_target = grpc_target
         self.timeout_s = timeout_s
         self._http = httpx.Client(base_url=self.http_url, timeout=timeout_s)
-        self._channel = grpc.insecure_channel(grpc_target, options=[
-            ("grpc.max_receive_message_length", MAX_MESSAGE_BYTES),
-            ("grpc.max_send_message_length", MAX_MESSAGE_BYTES)])
         self._grasp = grasp_pb2_grpc.GraspServiceStub(self._channel)
         self._health = health_pb2_grpc.HealthStub(self._channel)
 
@@ -380,16 +369,8 @@ class GraspClient:
 
     def grpc_health(self, service: str = "") -> str:
         """gRPC health of the gateway ('' = the server, or 'adavlg.v1.GraspService')."""
-        try:
-            resp = self._health.Check(health_pb2.HealthCheckRequest(service=service),
-                                      timeout=2.0)
-        except grpc.RpcError as exc:
-            if exc.code() == grpc.StatusCode.NOT_FOUND:
-                raise AdavlgError("NOT_FOUND", f"gRPC health of {self.grpc_target}: no service "
-                                               f"{service!r} (try '' or "
-                                               "'adavlg.v1.GraspService')") from exc
-            raise self._rpc_error(exc, "", 2.0) from exc
-        return health_pb2.HealthCheckResponse.ServingStatus.Name(resp.status)
+        return grpc_health(self._health, service, "gateway", self.grpc_target,
+                           "'' or 'adavlg.v1.GraspService'")
 
     def wait_ready(self, timeout_s: float = 60.0) -> Readiness:
         """Poll readiness until ready or the timeout; returns the last answer (``error`` says
@@ -533,14 +514,7 @@ class GraspClient:
         ``cgr_array``. Malformed arguments raise ``InvalidArgumentError`` naming them."""
         req = grasp_pb2.PlanGraspRequest(hand=_hand_name(hand),
                                          mode=grasp_pb2.GRASP_MODE_INTERFACE)
-        points = _points_array(object_points_m, "object_points_m")
-        req.interface.object.points_m.CopyFrom(to_ndarray(points))
-        if object_normals is not None:
-            normals = _points_array(object_normals, "object_normals")
-            if len(normals) != len(points):
-                raise InvalidArgumentError.single(
-                    "object_normals", f"{len(normals)} normals for {len(points)} points")
-            req.interface.object.normals.CopyFrom(to_ndarray(normals))
+        req.interface.object.CopyFrom(object_geometry(object_points_m, object_normals))
         if not isinstance(cgrs, types_pb2.ContactGraspArray):
             raise InvalidArgumentError.single(
                 "cgrs", f"{type(cgrs).__name__}: build it with cgr_array(...)")
@@ -584,6 +558,49 @@ def _constrain(c: types_pb2.GraspConstraints, grasp_types: Sequence[str], max_ca
                                           f"{angle} is outside (0, 180] (degrees)")
     c.approach_cone_axis.CopyFrom(axis)
     c.max_approach_angle_deg = angle
+
+
+def grpc_channel(target: Any, name: str, whose: str, timeout_s: Any) -> grpc.Channel:
+    """A channel to ``target`` (HOST:PORT or any gRPC target form, not http://) taking the
+    contract's largest messages, after checking it and ``timeout_s`` (seconds > 0)."""
+    if not isinstance(target, str) or not target or target.startswith(("http://", "https://")):
+        raise InvalidArgumentError.single(
+            name, f"{target!r}: expected HOST:PORT ({whose} gRPC port), without http://")
+    if isinstance(timeout_s, bool) or not isinstance(timeout_s, int | float) \
+            or not (math.isfinite(timeout_s) and timeout_s > 0):
+        raise InvalidArgumentError.single("timeout_s", f"{timeout_s!r}: expected a finite "
+                                                       "number of seconds > 0")
+    return grpc.insecure_channel(target, options=[
+        ("grpc.max_receive_message_length", MAX_MESSAGE_BYTES),
+        ("grpc.max_send_message_length", MAX_MESSAGE_BYTES)])
+
+
+def grpc_health(stub: health_pb2_grpc.HealthStub, service: str, server: str, target: str,
+                names: str) -> str:
+    """The serving status of ``service`` on ``server`` at ``target``; ``names`` lists the
+    service names it answers for, quoted in the error for an unknown one."""
+    try:
+        resp = stub.Check(health_pb2.HealthCheckRequest(service=service), timeout=2.0)
+    except grpc.RpcError as exc:
+        if exc.code() == grpc.StatusCode.NOT_FOUND:
+            raise AdavlgError("NOT_FOUND", f"gRPC health of {target}: no service {service!r} "
+                                           f"(try {names})") from exc
+        raise rpc_error(exc, server, target, "", 2.0) from exc
+    return health_pb2.HealthCheckResponse.ServingStatus.Name(resp.status)
+
+
+def object_geometry(points_m: Any, normals: Any | None = None) -> types_pb2.ObjectGeometry:
+    """An object cloud for the contract: ``points_m`` [N, 3] and optional ``normals``
+    [N, 3], world frame; refused naming ``object_points_m`` / ``object_normals``."""
+    points = _points_array(points_m, "object_points_m")
+    obj = types_pb2.ObjectGeometry(points_m=to_ndarray(points))
+    if normals is not None:
+        n = _points_array(normals, "object_normals")
+        if len(n) != len(points):
+            raise InvalidArgumentError.single("object_normals",
+                                              f"{len(n)} normals for {len(points)} points")
+        obj.normals.CopyFrom(to_ndarray(n))
+    return obj
 
 
 def rpc_error(exc: grpc.RpcError, service: str, target: str, request_id: str,

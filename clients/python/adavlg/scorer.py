@@ -25,10 +25,18 @@ from typing import Any
 
 import grpc
 import numpy as np
-from grpc_health.v1 import health_pb2, health_pb2_grpc
+from grpc_health.v1 import health_pb2_grpc
 
-from adavlg.client import MAX_MESSAGE_BYTES, _float_array, _hand_name, _points_array, rpc_error
-from adavlg.codecs import InvalidArgumentError, from_ndarray, matrix_to_pose, to_ndarray
+from adavlg.client import (
+    _float_array,
+    _hand_name,
+    _rigid_pose,
+    grpc_channel,
+    grpc_health,
+    object_geometry,
+    rpc_error,
+)
+from adavlg.codecs import InvalidArgumentError, from_ndarray, matrix_to_pose
 from adavlg.v1 import scorer_pb2, scorer_pb2_grpc, types_pb2
 
 
@@ -55,8 +63,6 @@ def hand_grasp(hand: str, grasp_type: str, T_world_base: Any, joint_names: Seque
     ``joint_names`` (rad or m), ``width_m`` the grasp width the joints were set for (the HOI
     is read in that grasp type's palm contact frame at that width), and the open preshape
     the hand approaches from, which models with closing channels need."""
-    from adavlg.client import _rigid_pose
-
     names = list(joint_names)
     if not names or not all(isinstance(n, str) and n for n in names):
         raise InvalidArgumentError.single("joint_names", f"{joint_names!r}: expected the "
@@ -89,29 +95,15 @@ class ScorerClient:
     """gRPC client of ``ScorerService`` (default port 50054; ``ADAVLG_SCORER_ADDR``)."""
 
     def __init__(self, target: str = "127.0.0.1:50054", timeout_s: float = 30.0) -> None:
-        if not isinstance(target, str) or not target or target.startswith(("http://",
-                                                                            "https://")):
-            raise InvalidArgumentError.single("target", f"{target!r}: expected HOST:PORT of the "
-                                                        "scorer's gRPC port")
-        if isinstance(timeout_s, bool) or not isinstance(timeout_s, int | float) \
-                or not (math.isfinite(timeout_s) and timeout_s > 0):
-            raise InvalidArgumentError.single("timeout_s", f"{timeout_s!r}: expected a finite "
-                                                           "number of seconds > 0")
+        self._channel = grpc_channel(target, "target", "the scorer's", timeout_s)
         self.target, self.timeout_s = target, timeout_s
-        self._channel = grpc.insecure_channel(target, options=[
-            ("grpc.max_receive_message_length", MAX_MESSAGE_BYTES),
-            ("grpc.max_send_message_length", MAX_MESSAGE_BYTES)])
         self._scorer = scorer_pb2_grpc.ScorerServiceStub(self._channel)
         self._health = health_pb2_grpc.HealthStub(self._channel)
 
     def health(self, service: str = "adavlg.v1.ScorerService") -> str:
         """gRPC health of the scorer ('SERVING' once its model is loaded)."""
-        try:
-            resp = self._health.Check(health_pb2.HealthCheckRequest(service=service),
-                                      timeout=2.0)
-        except grpc.RpcError as exc:
-            raise rpc_error(exc, "scorer", self.target, "", 2.0) from exc
-        return health_pb2.HealthCheckResponse.ServingStatus.Name(resp.status)
+        return grpc_health(self._health, service, "scorer", self.target,
+                           "'' or 'adavlg.v1.ScorerService'")
 
     def close(self) -> None:
         self._channel.close()
@@ -130,15 +122,8 @@ class ScorerClient:
         pulls); ``object_normals`` [N, 3] outward, or estimated by the scorer. Local mistakes
         raise ``InvalidArgumentError``; the scorer's refusals ``AdavlgError`` naming the field
         (``candidates[k].joint_names``, ...)."""
-        req = scorer_pb2.ScoreRequest(hand=_hand_name(hand))
-        points = _points_array(object_points_m, "object_points_m")
-        req.object.points_m.CopyFrom(to_ndarray(points))
-        if object_normals is not None:
-            normals = _points_array(object_normals, "object_normals")
-            if len(normals) != len(points):
-                raise InvalidArgumentError.single(
-                    "object_normals", f"{len(normals)} normals for {len(points)} points")
-            req.object.normals.CopyFrom(to_ndarray(normals))
+        req = scorer_pb2.ScoreRequest(hand=_hand_name(hand),
+                                      object=object_geometry(object_points_m, object_normals))
         grasps = list(candidates)
         for k, g in enumerate(grasps):
             if not isinstance(g, types_pb2.HandGrasp):
