@@ -265,9 +265,11 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                                                                      args.arm_error_deg)
                 rows.append(summary)
 
-    def row_key(r: dict[str, Any]) -> tuple:  # rows from before the arm error: none
-        return (*(r.get(k) for k in ("hand", "level", "split", "mode", "ranking")),
-                r.get("arm_error_mm", 0.0), r.get("arm_error_deg", 0.0))
+    def table_of(r: dict[str, Any]) -> tuple:  # rows from before the arm error: none
+        return r["ranking"], r["split"], r.get("arm_error_mm", 0.0), r.get("arm_error_deg", 0.0)
+
+    def row_key(r: dict[str, Any]) -> tuple:
+        return r.get("hand"), r.get("level"), r.get("mode"), *table_of(r)
 
     previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
     fresh = {row_key(r) for r in rows}
@@ -277,13 +279,10 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
               "rows": kept + rows}
     out.write_text(json.dumps(result, indent=2) + "\n")
     tables = []
-    groups = sorted({(r["ranking"], r["split"], r.get("arm_error_mm", 0.0),
-                      r.get("arm_error_deg", 0.0)) for r in result["rows"]},
-                    key=lambda g: (g[0] != "scorer", *g))
-    for ranking, split, error_mm, error_deg in groups:
-        sub = [r for r in result["rows"] if (r["ranking"], r["split"], r.get("arm_error_mm", 0.0),
-                                             r.get("arm_error_deg", 0.0))
-               == (ranking, split, error_mm, error_deg)]
+    groups = sorted({table_of(r) for r in result["rows"]}, key=lambda g: (g[0] != "scorer", *g))
+    for group in groups:
+        ranking, split, error_mm, error_deg = group
+        sub = [r for r in result["rows"] if table_of(r) == group]
         weights = sorted({r.get("scorer_weights", "") for r in sub} - {""})
         models = [f"model {', '.join(weights)}"] if weights else (
             [] if ranking.startswith("cgr_") else ["an earlier model"])

@@ -114,6 +114,8 @@ def check_nodes(hands: Sequence[str]) -> int:
     local = trial_fingerprint(hands)
     remote = ray.remote(num_cpus=0)(trial_fingerprint)
     nodes = [n for n in ray.nodes() if n.get("Alive") and n.get("Resources", {}).get("CPU")]
+    if not nodes:
+        raise ClusterError("the cluster has no alive node with CPUs")
     refs: dict[str, Any] = {
         n["NodeManagerAddress"] + f" ({n['NodeID'][:8]})": remote.options(
             scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False),
@@ -125,8 +127,6 @@ def check_nodes(hands: Sequence[str]) -> int:
         except Exception as exc:  # any failure on the node is its answer
             found[node] = f"cannot run adavlg's trial code ({str(exc).splitlines()[0]})"
     bad = fingerprint_mismatches(local, found)
-    if not nodes:
-        raise ClusterError("the cluster has no alive node with CPUs")
     if bad:
         raise ClusterError("nodes that would not run these trials as this machine does "
                            "(install this commit of adavlg and the same hands on every "
