@@ -10,8 +10,9 @@ from __future__ import annotations
 import json
 import sys
 import time
+import zlib
 from collections import Counter
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ from sim_harness.execution import (
 )
 from sim_harness.geometry import point_mesh_distance
 from sim_harness.scenes import Scene, generate_scene, load_scene_world
+from sim_harness.transforms import random_unit_vectors, turn_and_shift
 from sim_harness.world import World
 
 ORACLE_GT_CLOUD = "ground_truth_object_cloud"
@@ -138,10 +140,6 @@ def with_arm_error(command: GraspCommand, error_m: float, error_deg: float,
     it: the base turned about a random axis through its origin and moved in a random
     direction, the pre-grasp carried along rigidly, so the approach stays the planned one
     relative to the hand."""
-    from dataclasses import replace
-
-    from sim_harness.transforms import random_unit_vectors, turn_and_shift
-
     axis, shift = random_unit_vectors(rng, (2,))
     base = command.T_world_base[None]
     return replace(
@@ -153,8 +151,6 @@ def with_arm_error(command: GraspCommand, error_m: float, error_deg: float,
 
 def arm_error_rng(hand: str, scene_seed: int) -> np.random.Generator:
     """One draw per (hand, scene): every ranking and model meets the same arm error."""
-    import zlib
-
     return np.random.default_rng([scene_seed, zlib.crc32(hand.encode())])
 
 
