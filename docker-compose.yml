@@ -61,6 +61,8 @@ services:
   gateway:
     <<: *service
     command: ["python", "-m", "services.gateway"]
+    volumes:
+      - plan-history:/var/lib/adavlg
     ports:
       - "8080:8080"
       - "50050:50050"
@@ -81,3 +83,7 @@ services:
     command: ["python", "-m", "sim_harness"]
     depends_on:
       gateway: {condition: service_healthy}
+
+volumes:
+  # The gateway's kept plans (GET /v1/grasps/{id} and its viewer) outlive a container.
+  plan-history:

@@ -9,22 +9,24 @@ from __future__ import annotations
 import asyncio
 from collections.abc import AsyncIterator, Awaitable
 from contextlib import asynccontextmanager
-from typing import Protocol, TypeVar
+from typing import Annotated, Protocol, TypeVar
 
 import grpc
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import HTMLResponse, JSONResponse, Response
 from grpc_health.v1 import health
 from prometheus_client import make_asgi_app
 from pydantic import ValidationError
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Receive, Scope, Send
 
-from adavlg.v1 import grasp_pb2_grpc, mapper_pb2
+from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, mapper_pb2
 from services.gateway import schemas
 from services.gateway.backends import Backends
 from services.gateway.checks import rename_fields
 from services.gateway.grpc_api import GraspServicer
+from services.gateway.history import PlanRecord
 from services.gateway.orchestrator import GraspPlanner
 from services.gateway.problems import (
     PROBLEM_RESPONSES,
@@ -32,6 +34,7 @@ from services.gateway.problems import (
     install_problem_handlers,
     problem_response,
 )
+from services.gateway.replay import HandModels, PlanRecorder, history_from_env, render_viewer
 from services.gateway.uploads import request_from_form
 from services.runtime.config import env_bool, env_float, env_int, listen_port
 from services.runtime.errors import InvalidArgumentError, violations_from_rpc_error
@@ -98,9 +101,11 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         app.state.backends = backends or Backends.from_env()
         app.state.backends.open()
         app.state.planner = GraspPlanner(app.state.backends)
+        app.state.recorder = PlanRecorder(app.state.planner, history_from_env())
+        app.state.hand_models = HandModels()
         grpc_server = None
         if serve_grpc:
-            defn = ServiceDefinition("gateway", GraspServicer(app.state.planner),
+            defn = ServiceDefinition("gateway", GraspServicer(app.state.recorder),
                                      grasp_pb2_grpc.add_GraspServiceServicer_to_server)
             port = listen_port("gateway") if grpc_port is None else grpc_port
             grpc_server, grpc_health, bound = create_server(defn, port)
@@ -116,6 +121,7 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
                 health_servicer: health.aio.HealthServicer = app.state.grpc_health
                 await health_servicer.enter_graceful_shutdown()
                 await grpc_server.stop(grace=2.0)
+            await app.state.recorder.close()
             await app.state.backends.close()
 
     app = GatewayApp(
@@ -204,7 +210,7 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
             return problem_response(415, f"unsupported content-type {ctype!r}; send JSON or "
                                     "multipart/form-data", instance="/v1/grasps")
         try:
-            response = await unless_disconnected(request, request.app.state.planner.plan(proto))
+            response = await unless_disconnected(request, request.app.state.recorder.plan(proto))
         except ClientGoneError:
             _log.info("client disconnected; plan cancelled", request_id=current_request_id())
             return problem_response(499, "the client disconnected before the plan was done",
@@ -218,6 +224,73 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
                 raise
             raise InvalidArgumentError(renamed) from exc
         return schemas.PlanGraspOut.from_proto(response)
+
+    async def kept_plan(request: Request, request_id: str) -> PlanRecord:
+        recorder: PlanRecorder = request.app.state.recorder
+        if recorder.history is None:
+            raise StarletteHTTPException(404, "the plan history is off (ADAVLG_GATEWAY_HISTORY "
+                                              "is empty)")
+        record = await recorder.get(request_id)
+        if record is None:
+            raise StarletteHTTPException(
+                404, f"no plan {request_id!r} in the history (it keeps the newest "
+                     f"{recorder.history.keep}; see GET /v1/grasps)")
+        return record
+
+    @app.get("/v1/grasps", tags=["grasps"])
+    async def recent_plans(request: Request,
+                           limit: Annotated[int, Query(ge=1, le=1000)] = 20,
+                           ) -> list[schemas.PlanSummaryOut]:
+        """The newest kept plans first (empty when the history is off)."""
+        kept = await request.app.state.recorder.recent(limit)
+        return [schemas.PlanSummaryOut.from_summary(k) for k in kept]
+
+    @app.get("/v1/grasps/{request_id}", tags=["grasps"], response_model=schemas.PlanGraspOut,
+             responses={200: {"content": {"application/x-protobuf": {}}, "description": (
+                 "JSON as POST /v1/grasps answers, or with Accept: application/x-protobuf "
+                 "the binary adavlg.v1.PlanGraspResponse")}, 404: PROBLEM_RESPONSES[404]})
+    async def get_plan(request_id: str, request: Request) -> Response:
+        """A kept plan, exactly as it was answered (the hand in header ``x-adavlg-hand``)."""
+        record = await kept_plan(request, request_id)
+        headers = {"x-adavlg-hand": record.hand}
+        if "application/x-protobuf" in request.headers.get("accept", ""):
+            return Response(record.response_pb, media_type="application/x-protobuf",
+                            headers=headers)
+        plan = schemas.PlanGraspOut.from_proto(
+            grasp_pb2.PlanGraspResponse.FromString(record.response_pb))
+        return JSONResponse(plan.model_dump(mode="json"), headers=headers)
+
+    @app.get("/v1/grasps/{request_id}/request", tags=["grasps"],
+             response_class=Response, responses={
+                 200: {"content": {"application/x-protobuf": {}},
+                       "description": "adavlg.v1.PlanGraspRequest, binary protobuf"},
+                 404: PROBLEM_RESPONSES[404]})
+    async def get_plan_request(request_id: str, request: Request) -> Response:
+        """The request of a kept plan as the gateway received it (binary
+        ``adavlg.v1.PlanGraspRequest``), to replay or debug it."""
+        record = await kept_plan(request, request_id)
+        return Response(record.request_pb, media_type="application/x-protobuf", headers={
+            "content-disposition": f'attachment; filename="plan-{record.request_id}.binpb"'})
+
+    @app.get("/v1/grasps/{request_id}/viewer", tags=["grasps"], response_class=HTMLResponse,
+             responses={404: PROBLEM_RESPONSES[404]})
+    async def view_plan(request_id: str, request: Request,
+                        top: Annotated[int, Query(ge=1, le=64)] = 5) -> HTMLResponse:
+        """A self-contained 3-D page of a kept plan: the scene cloud, the target, and the best
+        ``top`` grasps with the hand drawn at its pose (works offline, from disk too)."""
+        record = await kept_plan(request, request_id)
+        model, note = None, ""
+        try:
+            hand = await request.app.state.backends.mapper.GetHand(
+                mapper_pb2.GetHandRequest(name=record.hand), timeout=backend_timeout_s,
+                metadata=_metadata())
+        except grpc.aio.AioRpcError as exc:
+            note = f"hand not drawn: the mapper answered {exc.code().name} ({exc.details()})"
+        else:
+            model = await asyncio.to_thread(request.app.state.hand_models.get, hand.urdf,
+                                            hand.spec_yaml)
+        page = await asyncio.to_thread(render_viewer, record, model, top, note)
+        return HTMLResponse(page)
 
     default_openapi = app.openapi
 

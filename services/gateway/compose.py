@@ -12,6 +12,7 @@ from adavlg.codecs import (
     to_ndarray,
 )
 from adavlg.v1 import grasp_pb2, perception_pb2, types_pb2
+from services.gateway.history import SceneSnapshot
 
 UNKNOWN_INSTANCE = 0
 
@@ -126,3 +127,32 @@ def shifted_grasps(grasps: list[types_pb2.HandGrasp], shifts_m: np.ndarray,
                 pose.position_m.z += dz
             out.append(c)
     return out
+
+
+def _points_or_empty(msg: types_pb2.NdArray, field: str) -> np.ndarray:
+    if not is_set(msg):
+        return np.zeros((0, 3), np.float32)
+    return np.asarray(from_ndarray(msg, field, shape=(None, 3)), np.float32)
+
+
+def perceived_snapshot(scene: perception_pb2.PerceiveResponse,
+                       target_ids: list[int] | tuple[int, ...]) -> SceneSnapshot:
+    """The fused cloud a cluttered plan saw (empty when perception found nothing)."""
+    points = _points_or_empty(scene.points_m, "perception.points_m")
+    n = len(points)
+    ids = (np.asarray(from_ndarray(scene.instance_ids, "perception.instance_ids", shape=(n,)),
+                      np.int32) if is_set(scene.instance_ids) else np.zeros(n, np.int32))
+    colors = (from_ndarray(scene.colors, "perception.colors", dtypes=("uint8",), shape=(n, 3))
+              if is_set(scene.colors) else None)
+    return SceneSnapshot(points, colors, ids, tuple(int(t) for t in target_ids))
+
+
+def interface_snapshot(obj: types_pb2.ObjectGeometry,
+                       scene_points_m: types_pb2.NdArray) -> SceneSnapshot:
+    """An interface plan's object (the target) and the scene points around it."""
+    target = obj.instance_id or 1  # 0 means background in a snapshot
+    obj_points = _points_or_empty(obj.points_m, "interface.object.points_m")
+    scene_points = _points_or_empty(scene_points_m, "scene_points_m")
+    ids = np.concatenate([np.full(len(obj_points), target, np.int32),
+                          np.zeros(len(scene_points), np.int32)])
+    return SceneSnapshot(np.concatenate([obj_points, scene_points]), None, ids, (target,))

@@ -8,12 +8,12 @@ import grpc
 
 from adavlg.v1 import grasp_pb2 as pb
 from adavlg.v1 import grasp_pb2_grpc as pb_grpc
-from services.gateway.orchestrator import GraspPlanner
+from services.gateway.replay import PlanRecorder
 from services.runtime.errors import UnimplementedError
 
 
 class GraspServicer(pb_grpc.GraspServiceServicer):
-    def __init__(self, planner: GraspPlanner) -> None:
+    def __init__(self, planner: PlanRecorder) -> None:
         self.planner = planner
 
     async def PlanGrasp(self, request: pb.PlanGraspRequest,

@@ -18,6 +18,7 @@ from adavlg.codecs import from_ndarray
 from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, scorer_pb2, types_pb2
 from services.gateway import checks, compose
 from services.gateway.backends import Backends
+from services.gateway.history import SceneSnapshot
 from services.runtime.config import ConfigError, env_float, env_int, env_str
 from services.runtime.errors import (
     InvalidArgumentError,
@@ -89,6 +90,11 @@ class GraspPlanner:
         return ((REQUEST_ID_KEY, current_request_id()),)
 
     async def plan(self, request: grasp_pb2.PlanGraspRequest) -> grasp_pb2.PlanGraspResponse:
+        return (await self.plan_with_scene(request))[0]
+
+    async def plan_with_scene(self, request: grasp_pb2.PlanGraspRequest,
+                              ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
+        """The plan, and the points it was made on (what the plan history keeps)."""
         started = time.perf_counter()
         deadline = Deadline(self.budget_s)
         if not request.hand:
@@ -110,15 +116,16 @@ class GraspPlanner:
                     request, request.interface, stats, "interface.cgrs is empty",
                     f"the table (table_z_m {table_z_m} m) or the scene points"
                     if table_z_m is not None else "the scene points")
+            scene = compose.interface_snapshot(request.interface.object, request.scene_points_m)
         else:
-            response = await self._cluttered(request, deadline)
+            response, scene = await self._cluttered(request, deadline)
         response.mode = mode
         response.request_id = current_request_id()
         response.timings.total_ms = (time.perf_counter() - started) * 1000
-        return response
+        return response, scene
 
-    async def _cluttered(self, request: grasp_pb2.PlanGraspRequest,
-                         deadline: Deadline) -> grasp_pb2.PlanGraspResponse:
+    async def _cluttered(self, request: grasp_pb2.PlanGraspRequest, deadline: Deadline,
+                         ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
         """M_s then the base policy: views -> scene -> target interface -> hand grasps."""
         if not request.views:
             raise InvalidArgumentError.single("views", "mode 'cluttered' needs camera views")
@@ -136,7 +143,7 @@ class GraspPlanner:
                 ranking=types_pb2.RANKING_CGR_PROBABILITY,
                 empty_reason=scene.empty_reason + checks.unmatched_target(request))
             response.timings.stage_ms["perception"] = perception_ms
-            return response
+            return response, compose.perceived_snapshot(scene, ())
         points = from_ndarray(scene.points_m, "perception.points_m", shape=(None, 3))
         normals = from_ndarray(scene.normals, "perception.normals", shape=(None, 3))
         ids = from_ndarray(scene.instance_ids, "perception.instance_ids")
@@ -154,7 +161,7 @@ class GraspPlanner:
         response.timings.stage_ms["perception"] = perception_ms
         for name, ms in scene.timings.stage_ms.items():
             response.timings.stage_ms[f"perception.{name}"] = ms
-        return response
+        return response, compose.perceived_snapshot(scene, targets)
 
     async def _base_policy(self, request: grasp_pb2.PlanGraspRequest,
                            interface: types_pb2.GraspInterface, scene_points_m: types_pb2.NdArray,

@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import base64
 import binascii
+from datetime import UTC, datetime
 from typing import Annotated, Literal
+from urllib.parse import quote
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from adavlg.codecs import InvalidArgumentError, pose_to_matrix, to_ndarray, vec3
 from adavlg.v1 import grasp_pb2, mapper_pb2, types_pb2
+from services.gateway.history import PlanSummary
 
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 # The proto's integer widths: a JSON integer beyond them is a 422 naming the field, not an
@@ -321,6 +324,24 @@ class PlanGraspOut(BaseModel):
                    target_instance_id=r.target.instance_id, empty_reason=r.empty_reason,
                    timings=TimingsOut(stage_ms=dict(r.timings.stage_ms),
                                       total_ms=r.timings.total_ms))
+
+
+class PlanSummaryOut(BaseModel):
+    request_id: str
+    planned_at: str  # ISO 8601, UTC
+    hand: str
+    mode: str
+    grasps: int
+    size_bytes: int
+    links: dict[str, str]
+
+    @classmethod
+    def from_summary(cls, s: PlanSummary) -> PlanSummaryOut:
+        base = f"/v1/grasps/{quote(s.request_id, safe='')}"
+        return cls(request_id=s.request_id,
+                   planned_at=datetime.fromtimestamp(s.created_unix_s, UTC).isoformat(),
+                   hand=s.hand, mode=s.mode, grasps=s.n_grasps, size_bytes=s.size_bytes,
+                   links={"plan": base, "viewer": f"{base}/viewer", "request": f"{base}/request"})
 
 
 class GraspTypeOut(BaseModel):

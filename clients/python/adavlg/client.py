@@ -10,12 +10,14 @@ import time
 import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
 import grpc
 import httpx
 import numpy as np
+from google.protobuf.message import DecodeError
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 
 from adavlg.codecs import (
@@ -531,6 +533,48 @@ class GraspClient:
         _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
                    max_approach_angle_deg)
         return self.plan_request(req, request_id)
+
+
+    # --- plan history (the gateway keeps its newest plans) ------------------------------------
+    def recent_plans(self, limit: int = 20) -> list[dict[str, Any]]:
+        """The gateway's newest kept plans first: request id, time, hand, mode, links."""
+        return self._get_json(f"/v1/grasps?limit={_int_in(limit, 'limit', 1, 1000)}")
+
+    def _kept(self, request_id: str, suffix: str = "", **kwargs: Any) -> httpx.Response:
+        if not isinstance(request_id, str) or not request_id:
+            raise InvalidArgumentError.single("request_id", f"{request_id!r}: expected the "
+                                                            "request id of a plan")
+        resp = self._request("GET", f"/v1/grasps/{quote(request_id, safe='')}{suffix}", **kwargs)
+        _raise_for_problem(resp)
+        return resp
+
+    def get_plan(self, request_id: str) -> PlanResult:
+        """A kept plan, as it was answered."""
+        resp = self._kept(request_id, headers={"accept": "application/x-protobuf"})
+        try:
+            plan = grasp_pb2.PlanGraspResponse.FromString(resp.content)
+        except DecodeError as exc:
+            raise AdavlgError(resp.status_code, f"GET {resp.request.url}: not a "
+                                                f"PlanGraspResponse: {_snippet(resp)}") from exc
+        return PlanResult.from_proto(plan, resp.headers.get("x-adavlg-hand", ""))
+
+    def get_plan_request(self, request_id: str) -> grasp_pb2.PlanGraspRequest:
+        """The request of a kept plan as the gateway received it (``plan_request`` replays
+        it)."""
+        resp = self._kept(request_id, "/request")
+        try:
+            return grasp_pb2.PlanGraspRequest.FromString(resp.content)
+        except DecodeError as exc:
+            raise AdavlgError(resp.status_code, f"GET {resp.request.url}: not a "
+                                                f"PlanGraspRequest: {_snippet(resp)}") from exc
+
+    def save_viewer(self, request_id: str, path: str | Path, top: int = 5) -> Path:
+        """Write the gateway's self-contained 3-D page of a kept plan (scene, target, the best
+        ``top`` grasps with the hand drawn) to ``path``; open it in any browser, offline."""
+        resp = self._kept(request_id, f"/viewer?top={_int_in(top, 'top', 1, 64)}")
+        path = Path(path)
+        path.write_text(resp.text, encoding="utf-8")
+        return path
 
 
 def _constrain(c: types_pb2.GraspConstraints, grasp_types: Sequence[str], max_candidates: int,

@@ -1,0 +1,149 @@
+"""Plan history: what the gateway keeps of each plan, how it prunes, and the recorder."""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adavlg.v1 import grasp_pb2
+from services.gateway.history import PlanHistory, PlanRecord, SceneSnapshot
+from services.gateway.replay import PlanRecorder
+
+
+def _record(request_id: str, size: int = 10, created: float = 1.0) -> PlanRecord:
+    return PlanRecord(request_id=request_id, created_unix_s=created, hand="dh3",
+                      mode="interface", n_grasps=2, request_pb=b"q" * size,
+                      response_pb=b"r" * size, scene_npz=b"s" * size)
+
+
+def test_records_round_trip_byte_exact_and_survive_reopening(tmp_path: Path) -> None:
+    path = tmp_path / "h.sqlite3"
+    history = PlanHistory(path)
+    request = grasp_pb2.PlanGraspRequest(hand="allegro", table_z_m=0.1)
+    response = grasp_pb2.PlanGraspResponse(request_id="abc", empty_reason="x")
+    kept = PlanRecord("abc", 12.5, "allegro", "cluttered", 0, request.SerializeToString(),
+                      response.SerializeToString(), b"\x00\x01")
+    history.put(kept)
+    history.close()
+    again = PlanHistory(path)
+    assert again.get("abc") == kept
+    assert grasp_pb2.PlanGraspRequest.FromString(again.get("abc").request_pb) == request
+    assert again.get("missing") is None
+
+
+def test_keeps_the_newest_within_count_and_bytes(tmp_path: Path) -> None:
+    history = PlanHistory(tmp_path / "h.sqlite3", keep=3, max_bytes=10_000)
+    for i in range(5):
+        history.put(_record(f"r{i}"))
+    assert [s.request_id for s in history.recent(10)] == ["r4", "r3", "r2"]
+    assert history.get("r1") is None
+    # 3 x 3,000 bytes fit 10,000; the fourth pushes the oldest out.
+    for i in range(4):
+        history.put(_record(f"big{i}", size=1000))
+    assert [s.request_id for s in history.recent(10)] == ["big3", "big2", "big1"]
+    # A plan larger than the whole budget is still kept (alone): it is the one just answered.
+    history.put(_record("huge", size=20_000))
+    assert [s.request_id for s in history.recent(10)] == ["huge"]
+
+
+def test_a_reused_request_id_keeps_both_and_reads_the_newest(tmp_path: Path) -> None:
+    history = PlanHistory(tmp_path / "h.sqlite3")
+    history.put(_record("same", created=1.0))
+    history.put(_record("same", created=2.0))
+    assert history.get("same").created_unix_s == 2.0
+    assert len(history.recent(10)) == 2
+
+
+def test_concurrent_writers_lose_nothing(tmp_path: Path) -> None:
+    history = PlanHistory(tmp_path / "h.sqlite3", keep=1000)
+
+    def write(k: int) -> None:
+        for i in range(20):
+            history.put(_record(f"t{k}-{i}"))
+
+    threads = [threading.Thread(target=write, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(history.recent(1000)) == 80
+
+
+def test_bad_limits_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="keep"):
+        PlanHistory(tmp_path / "h.sqlite3", keep=0)
+
+
+@pytest.mark.parametrize("with_colors", [True, False])
+def test_scene_snapshot_round_trips(with_colors: bool) -> None:
+    rng = np.random.default_rng(0)
+    snap = SceneSnapshot(rng.normal(size=(50, 3)).astype(np.float32),
+                         rng.integers(0, 255, (50, 3), dtype=np.uint8) if with_colors else None,
+                         rng.integers(0, 3, 50).astype(np.int32), (1, 2))
+    back = SceneSnapshot.from_npz(snap.to_npz())
+    np.testing.assert_array_equal(back.points_m, snap.points_m)
+    np.testing.assert_array_equal(back.instance_ids, snap.instance_ids)
+    assert back.target_ids == (1, 2)
+    if with_colors:
+        np.testing.assert_array_equal(back.colors, snap.colors)
+    else:
+        assert back.colors is None
+
+
+class _Planner:
+    async def plan_with_scene(self, request: grasp_pb2.PlanGraspRequest,
+                              ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
+        response = grasp_pb2.PlanGraspResponse(request_id=request.hand + "-id",
+                                               mode=grasp_pb2.GRASP_MODE_INTERFACE)
+        response.grasps.add(hand=request.hand, grasp_type="Power", score=0.9)
+        scene = SceneSnapshot(np.zeros((4, 3), np.float32), None, np.ones(4, np.int32), (1,))
+        return response, scene
+
+
+class _BrokenHistory(PlanHistory):
+    def put(self, record: PlanRecord) -> None:
+        raise OSError("disk full")
+
+
+def test_recorder_answers_then_keeps_and_a_read_right_after_finds_it(tmp_path: Path) -> None:
+    recorder = PlanRecorder(_Planner(), PlanHistory(tmp_path / "h.sqlite3"))  # type: ignore[arg-type]
+
+    async def go() -> PlanRecord | None:
+        response = await recorder.plan(grasp_pb2.PlanGraspRequest(hand="dh3"))
+        assert response.grasps[0].score == pytest.approx(0.9)
+        record = await recorder.get("dh3-id")  # no sleep: the pending write is awaited
+        await recorder.close()
+        return record
+
+    record = asyncio.run(go())
+    assert record is not None and record.hand == "dh3" and record.mode == "interface"
+    assert record.n_grasps == 1
+    assert grasp_pb2.PlanGraspRequest.FromString(record.request_pb).hand == "dh3"
+    assert SceneSnapshot.from_npz(record.scene_npz).target_ids == (1,)
+
+
+def test_a_failed_write_never_fails_the_plan(tmp_path: Path) -> None:
+    recorder = PlanRecorder(_Planner(), _BrokenHistory(tmp_path / "h.sqlite3"))  # type: ignore[arg-type]
+
+    async def go() -> tuple[grasp_pb2.PlanGraspResponse, PlanRecord | None]:
+        response = await recorder.plan(grasp_pb2.PlanGraspRequest(hand="dh3"))
+        record = await recorder.get("dh3-id")
+        await recorder.close()
+        return response, record
+
+    response, record = asyncio.run(go())
+    assert len(response.grasps) == 1 and record is None
+
+
+def test_without_a_history_nothing_is_kept() -> None:
+    recorder = PlanRecorder(_Planner(), None)  # type: ignore[arg-type]
+
+    async def go() -> PlanRecord | None:
+        await recorder.plan(grasp_pb2.PlanGraspRequest(hand="dh3"))
+        return await recorder.get("dh3-id")
+
+    assert asyncio.run(go()) is None
