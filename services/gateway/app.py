@@ -287,8 +287,11 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         except grpc.aio.AioRpcError as exc:
             note = f"hand not drawn: the mapper answered {exc.code().name} ({exc.details()})"
         else:
-            model = await asyncio.to_thread(request.app.state.hand_models.get, hand.urdf,
-                                            hand.spec_yaml)
+            try:
+                model = await asyncio.to_thread(request.app.state.hand_models.get, hand.urdf,
+                                                hand.spec_yaml)
+            except ValueError as exc:  # HandSpecError; services.hands would load torch here
+                note = f"hand not drawn: its files do not build a model ({exc})"
         page = await asyncio.to_thread(render_viewer, record, model, top, note)
         return HTMLResponse(page)
 

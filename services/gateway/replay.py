@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import hashlib
+import sqlite3
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -45,7 +46,10 @@ def history_from_env() -> PlanHistory | None:
     try:
         return PlanHistory(Path(path).expanduser(), keep=keep, max_bytes=max_mb * 1024 * 1024)
     except ValueError as exc:
-        raise ConfigError(f"ADAVLG_GATEWAY_HISTORY_*: {exc}") from exc
+        raise ConfigError(f"ADAVLG_GATEWAY_HISTORY_KEEP / _MAX_MB: {exc}") from exc
+    except (OSError, sqlite3.Error) as exc:
+        raise ConfigError(f"ADAVLG_GATEWAY_HISTORY={path!r}: cannot open the plan history "
+                          f"({exc}); set another file, or an empty value to turn it off") from exc
 
 
 class PlanRecorder:

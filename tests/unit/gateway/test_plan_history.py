@@ -11,7 +11,8 @@ import pytest
 
 from adavlg.v1 import grasp_pb2
 from services.gateway.history import PlanHistory, PlanRecord, SceneSnapshot
-from services.gateway.replay import PlanRecorder
+from services.gateway.replay import PlanRecorder, history_from_env, render_viewer
+from services.runtime.config import ConfigError
 
 
 def _record(request_id: str, size: int = 10, created: float = 1.0) -> PlanRecord:
@@ -147,3 +148,31 @@ def test_without_a_history_nothing_is_kept() -> None:
         return await recorder.get("dh3-id")
 
     assert asyncio.run(go()) is None
+
+
+def test_an_unusable_history_file_is_a_config_error_naming_the_variable(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ADAVLG_GATEWAY_HISTORY", str(tmp_path))  # a directory, not a file
+    with pytest.raises(ConfigError, match="ADAVLG_GATEWAY_HISTORY="):
+        history_from_env()
+    monkeypatch.setenv("ADAVLG_GATEWAY_HISTORY", str(tmp_path / "h.sqlite3"))
+    monkeypatch.setenv("ADAVLG_GATEWAY_HISTORY_KEEP", "0")
+    with pytest.raises(ConfigError, match="KEEP"):
+        history_from_env()
+    monkeypatch.setenv("ADAVLG_GATEWAY_HISTORY", "")
+    assert history_from_env() is None
+
+
+def test_the_viewer_of_a_kept_plan_without_its_hand_still_shows_scene_and_frames() -> None:
+    response = grasp_pb2.PlanGraspResponse(request_id="v1", mode=grasp_pb2.GRASP_MODE_INTERFACE)
+    g = response.grasps.add(hand="gone", grasp_type="Palmar_Pinch", score=0.7)
+    g.base_pose.orientation.w = 1.0
+    g.source.approach.z = -1.0
+    scene = SceneSnapshot(np.random.default_rng(0).normal(size=(30, 3)).astype(np.float32),
+                          None, np.ones(30, np.int32), (1,))
+    record = PlanRecord("v1", 0.0, "gone", "interface", 1, b"", response.SerializeToString(),
+                        scene.to_npz())
+    page = render_viewer(record, None, top=5, note="hand not drawn: the mapper answered "
+                                                   "NOT_FOUND")
+    assert "Palmar_Pinch" in page and "hand not drawn: the mapper answered NOT_FOUND" in page
+    assert "<canvas" in page
