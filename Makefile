@@ -6,7 +6,7 @@ PIP    := $(VENV)/bin/pip
 STAMP  := $(VENV)/.installed
 BUF    := node_modules/.bin/buf
 
-.PHONY: setup demo test lint protos check-protos buf-lint compose-check up clean
+.PHONY: setup demo test lint protos check-protos buf-lint buf-breaking release-contract compose-check up clean
 
 $(STAMP): pyproject.toml clients/python/pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON)"; exit 1; }
@@ -31,6 +31,7 @@ test: setup
 lint: setup $(BUF)
 	$(VENV)/bin/ruff check .
 	$(BUF) lint
+	$(BUF) breaking --against $(RELEASED_CONTRACT)
 	$(PY) -m services.runtime.protogen --check
 
 protos: setup
@@ -41,6 +42,17 @@ check-protos: setup
 
 buf-lint: $(BUF)
 	$(BUF) lint
+
+# The wire contract must stay compatible with the released one (DESIGN.md §3): a released
+# client keeps working against every later gateway. `make release-contract` records a new
+# release deliberately.
+RELEASED_CONTRACT := proto/released/adavlg-v1.binpb
+
+buf-breaking: $(BUF)
+	$(BUF) breaking --against $(RELEASED_CONTRACT)
+
+release-contract: $(BUF)
+	$(BUF) build -o $(RELEASED_CONTRACT)
 
 compose-check:
 	docker-compose -f docker-compose.yml config -q
