@@ -1,4 +1,4 @@
-"""The `adavlg` command: up, serve, probe, sim, scorer, demo, hands, bench."""
+"""The `adavlg` command: up, serve, probe, sim, scorer, demo, hands, plans, bench."""
 
 from __future__ import annotations
 

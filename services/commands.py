@@ -1,4 +1,4 @@
-"""Sub-commands of `adavlg` beyond the runtime ones: hands, bench, demo."""
+"""Sub-commands of `adavlg` beyond the runtime ones: hands, plans, bench, demo."""
 
 from __future__ import annotations
 
@@ -21,6 +21,35 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from services.demo import run_demo
 
     return run_demo(out_dir=args.out, timeout_s=args.timeout)
+
+
+def cmd_plans(args: argparse.Namespace) -> int:
+    """The gateway's kept plans: a table of the newest, or one plan's 3-D viewer page."""
+    from adavlg.client import AdavlgError, GraspClient
+    from services.runtime.config import gateway_http_url, service_addr
+
+    try:
+        with GraspClient(gateway_http_url(), service_addr("gateway"), timeout_s=60) as client:
+            if args.request_id is None:
+                kept = client.recent_plans(args.limit)
+                if not kept:
+                    print("no kept plans (the history is empty or off: ADAVLG_GATEWAY_HISTORY)")
+                for k in kept:
+                    print(f"{k['planned_at'][:19]}  {k['request_id']:<34} {k['hand']:<10} "
+                          f"{k['mode']:<10} {k['grasps']:>3} grasps  "
+                          f"{k['size_bytes'] / 1e6:6.2f} MB")
+                return 0
+            plan = client.get_plan(args.request_id)
+            out = Path(args.out or f"plan-{args.request_id}.html")
+            client.save_viewer(args.request_id, out, top=args.top)
+    except (AdavlgError, ValueError) as exc:
+        print(f"adavlg plans: {exc}", file=sys.stderr)
+        return 1
+    best = (f"best {plan.grasp_types[0]} score {plan.scores[0]:.2f}" if len(plan)
+            else f"no grasps ({plan.empty_reason})")
+    print(f"{plan.request_id}: {plan.hand}, {len(plan)} grasps, ranking {plan.ranking}, {best}")
+    print(f"viewer: {out}")
+    return 0
 
 
 def cmd_hands(args: argparse.Namespace) -> int:
@@ -680,6 +709,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="docs/demo", help="directory for pictures and results")
     p.add_argument("--timeout", type=float, default=90.0, help="start-up budget, seconds")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("plans", help="the gateway's kept plans: list them, or write one's "
+                                     "3-D viewer page")
+    p.add_argument("request_id", nargs="?", default=None,
+                   help="a plan's request id: write its viewer page (default: list plans)")
+    p.add_argument("--limit", type=int, default=20, help="plans listed, newest first")
+    p.add_argument("--out", default=None, help="viewer file (default plan-<request_id>.html)")
+    p.add_argument("--top", type=int, default=5, help="grasps drawn, best first")
+    p.set_defaults(func=cmd_plans)
 
     p = sub.add_parser("hands", help="hand models: list, build lookup tables, add a hand")
     hs = p.add_subparsers(dest="hands_command", required=True)

@@ -1,4 +1,5 @@
-"""``adavlg.v1.GraspService``: the gateway's gRPC twin of POST /v1/grasps."""
+"""``adavlg.v1.GraspService``: the gateway's gRPC twin of POST /v1/grasps and GET /v1/grasps/{id}.
+"""
 
 from __future__ import annotations
 
@@ -9,16 +10,34 @@ import grpc
 from adavlg.v1 import grasp_pb2 as pb
 from adavlg.v1 import grasp_pb2_grpc as pb_grpc
 from services.gateway.replay import PlanRecorder
-from services.runtime.errors import UnimplementedError
+from services.runtime.errors import InvalidArgumentError, NotFoundError, UnimplementedError
 
 
 class GraspServicer(pb_grpc.GraspServiceServicer):
-    def __init__(self, planner: PlanRecorder) -> None:
-        self.planner = planner
+    def __init__(self, recorder: PlanRecorder) -> None:
+        self.recorder = recorder
 
     async def PlanGrasp(self, request: pb.PlanGraspRequest,
                         context: grpc.aio.ServicerContext) -> pb.PlanGraspResponse:
-        return await self.planner.plan(request)
+        return await self.recorder.plan(request)
+
+    async def GetPlan(self, request: pb.GetPlanRequest,
+                      context: grpc.aio.ServicerContext) -> pb.GetPlanResponse:
+        if not request.request_id:
+            raise InvalidArgumentError.single("request_id", "required: the request id the "
+                                                            "plan was answered under")
+        if self.recorder.history is None:
+            raise NotFoundError("the plan history is off (ADAVLG_GATEWAY_HISTORY is empty)")
+        record = await self.recorder.get(request.request_id)
+        if record is None:
+            raise NotFoundError(f"no plan {request.request_id!r} in the history (it keeps the "
+                                f"newest {self.recorder.history.keep})")
+        answer = pb.GetPlanResponse(plan=pb.PlanGraspResponse.FromString(record.response_pb),
+                                    hand=record.hand)
+        answer.planned_at.FromNanoseconds(int(record.created_unix_s * 1e9))
+        if request.include_request:
+            answer.request.ParseFromString(record.request_pb)
+        return answer
 
     async def TrackGrasp(self, request_iterator: AsyncIterator[pb.TrackGraspRequest],
                          context: grpc.aio.ServicerContext) -> AsyncIterator[pb.TrackGraspResponse]:

@@ -4,17 +4,22 @@ SDK, for plans made over HTTP and over gRPC."""
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 import uuid
 from pathlib import Path
 
+import grpc
 import httpx
 import numpy as np
 import pytest
 
 from adavlg.client import AdavlgError, GraspClient
-from adavlg.v1 import grasp_pb2
+from adavlg.rich_status import field_violations
+from adavlg.v1 import grasp_pb2, grasp_pb2_grpc
 from services.gateway.schemas import PlanGraspIn
 from tests.conftest import Stack
+from tests.helpers import ROOT
 from tests.integration.test_interface_mode import _body
 
 
@@ -79,3 +84,44 @@ def test_a_grpc_plan_is_kept_and_replays_through_the_sdk(stack: Stack, tmp_path:
         with pytest.raises(AdavlgError, match="never-planned"):
             client.get_plan("never-planned")
 
+
+
+def test_grpc_get_plan_answers_not_found_and_field_violations(stack: Stack) -> None:
+    with grpc.insecure_channel(stack.grpc_target("gateway")) as channel:
+        stub = grasp_pb2_grpc.GraspServiceStub(channel)
+        with pytest.raises(grpc.RpcError) as err:
+            stub.GetPlan(grasp_pb2.GetPlanRequest(request_id="never-planned"), timeout=10)
+        assert err.value.code() == grpc.StatusCode.NOT_FOUND
+        assert "never-planned" in err.value.details()
+        with pytest.raises(grpc.RpcError) as err:
+            stub.GetPlan(grasp_pb2.GetPlanRequest(), timeout=10)
+        assert err.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+        assert [v.field for v in field_violations(err.value)] == ["request_id"]
+        posted = httpx.post(f"{stack.http_url}/v1/grasps", json=_body("inspire"), timeout=60,
+                            headers={"x-request-id": "grpc-get-1"}).json()
+        kept = stub.GetPlan(grasp_pb2.GetPlanRequest(request_id="grpc-get-1"), timeout=10)
+        assert kept.hand == "inspire" and not kept.HasField("request")
+        assert [g.grasp_type for g in kept.plan.grasps] == [
+            g["grasp_type"] for g in posted["grasps"]]
+        assert kept.planned_at.seconds > 1_700_000_000
+        full = stub.GetPlan(grasp_pb2.GetPlanRequest(request_id="grpc-get-1",
+                                                     include_request=True), timeout=10)
+        assert full.request.hand == "inspire" and full.request.interface.cgrs.contact_points_m.data
+
+
+def test_the_plans_command_lists_plans_and_writes_a_viewer(stack: Stack, tmp_path: Path) -> None:
+    httpx.post(f"{stack.http_url}/v1/grasps", json=_body("dh3"), timeout=60,
+               headers={"x-request-id": "cli-kept-1"})
+    listed = subprocess.run([sys.executable, "-m", "services.cli", "plans", "--limit", "100"],
+                            env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert listed.returncode == 0 and "cli-kept-1" in listed.stdout
+    out = tmp_path / "v.html"
+    viewed = subprocess.run([sys.executable, "-m", "services.cli", "plans", "cli-kept-1",
+                             "--out", str(out), "--top", "2"],
+                            env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert viewed.returncode == 0, viewed.stderr
+    assert "cli-kept-1: dh3" in viewed.stdout and "<canvas" in out.read_text()
+    missing = subprocess.run([sys.executable, "-m", "services.cli", "plans", "never-planned"],
+                             env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 1 and "never-planned" in missing.stderr
+    assert "Traceback" not in missing.stderr

@@ -17,7 +17,6 @@ from urllib.parse import quote
 import grpc
 import httpx
 import numpy as np
-from google.protobuf.message import DecodeError
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 
 from adavlg.codecs import (
@@ -540,41 +539,42 @@ class GraspClient:
         """The gateway's newest kept plans first: request id, time, hand, mode, links."""
         return self._get_json(f"/v1/grasps?limit={_int_in(limit, 'limit', 1, 1000)}")
 
-    def _kept(self, request_id: str, suffix: str = "", **kwargs: Any) -> httpx.Response:
-        if not isinstance(request_id, str) or not request_id:
-            raise InvalidArgumentError.single("request_id", f"{request_id!r}: expected the "
-                                                            "request id of a plan")
-        resp = self._request("GET", f"/v1/grasps/{quote(request_id, safe='')}{suffix}", **kwargs)
-        _raise_for_problem(resp)
-        return resp
+    def _kept_plan(self, request_id: str, include_request: bool) -> grasp_pb2.GetPlanResponse:
+        rid = uuid.uuid4().hex
+        try:
+            return self._grasp.GetPlan(
+                grasp_pb2.GetPlanRequest(request_id=_plan_id(request_id),
+                                         include_request=include_request),
+                timeout=self.timeout_s, metadata=(("x-request-id", rid),))
+        except grpc.RpcError as exc:
+            raise self._rpc_error(exc, rid, self.timeout_s) from exc
 
     def get_plan(self, request_id: str) -> PlanResult:
-        """A kept plan, as it was answered."""
-        resp = self._kept(request_id, headers={"accept": "application/x-protobuf"})
-        try:
-            plan = grasp_pb2.PlanGraspResponse.FromString(resp.content)
-        except DecodeError as exc:
-            raise AdavlgError(resp.status_code, f"GET {resp.request.url}: not a "
-                                                f"PlanGraspResponse: {_snippet(resp)}") from exc
-        return PlanResult.from_proto(plan, resp.headers.get("x-adavlg-hand", ""))
+        """A kept plan, as it was answered (gRPC ``GetPlan``)."""
+        kept = self._kept_plan(request_id, include_request=False)
+        return PlanResult.from_proto(kept.plan, kept.hand)
 
     def get_plan_request(self, request_id: str) -> grasp_pb2.PlanGraspRequest:
         """The request of a kept plan as the gateway received it (``plan_request`` replays
         it)."""
-        resp = self._kept(request_id, "/request")
-        try:
-            return grasp_pb2.PlanGraspRequest.FromString(resp.content)
-        except DecodeError as exc:
-            raise AdavlgError(resp.status_code, f"GET {resp.request.url}: not a "
-                                                f"PlanGraspRequest: {_snippet(resp)}") from exc
+        return self._kept_plan(request_id, include_request=True).request
 
     def save_viewer(self, request_id: str, path: str | Path, top: int = 5) -> Path:
         """Write the gateway's self-contained 3-D page of a kept plan (scene, target, the best
         ``top`` grasps with the hand drawn) to ``path``; open it in any browser, offline."""
-        resp = self._kept(request_id, f"/viewer?top={_int_in(top, 'top', 1, 64)}")
+        resp = self._request("GET", f"/v1/grasps/{quote(_plan_id(request_id), safe='')}/viewer",
+                             params={"top": _int_in(top, "top", 1, 64)})
+        _raise_for_problem(resp)
         path = Path(path)
         path.write_text(resp.text, encoding="utf-8")
         return path
+
+
+def _plan_id(request_id: Any) -> str:
+    if not isinstance(request_id, str) or not request_id:
+        raise InvalidArgumentError.single("request_id", f"{request_id!r}: expected the request "
+                                                        "id of a plan (PlanResult.request_id)")
+    return request_id
 
 
 def _constrain(c: types_pb2.GraspConstraints, grasp_types: Sequence[str], max_candidates: int,

@@ -223,3 +223,22 @@ def test_grpc_health_of_an_unknown_service_is_an_adavlg_error() -> None:
         with pytest.raises(AdavlgError, match=r"NOT_FOUND: gRPC health of 127\.0\.0\.1:50050: no "
                                               r"service 'nosuch'"):
             c.grpc_health("nosuch")
+
+
+def test_plan_history_calls_to_a_gateway_that_is_down_name_it(down: GraspClient) -> None:
+    with pytest.raises(GatewayUnreachableError, match=f"gateway gRPC {down.grpc_target}"):
+        down.get_plan("abc")
+    with pytest.raises(GatewayUnreachableError, match=f"gateway HTTP {down.http_url}/"):
+        down.recent_plans()
+
+
+@pytest.mark.parametrize("bad", ["", None, 7])
+def test_plan_history_refuses_a_request_id_that_is_not_one_before_sending(
+        down: GraspClient, bad: object) -> None:
+    for call in (down.get_plan, down.get_plan_request):
+        with pytest.raises(ValueError, match="request_id"):
+            call(bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="request_id"):
+        down.save_viewer(bad, "plan.html")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="top"):
+        down.save_viewer("abc", "plan.html", top=0)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import asyncio
+import os
+import sqlite3
 import threading
 from pathlib import Path
 
@@ -176,3 +178,46 @@ def test_the_viewer_of_a_kept_plan_without_its_hand_still_shows_scene_and_frames
                                                    "NOT_FOUND")
     assert "Palmar_Pinch" in page and "hand not drawn: the mapper answered NOT_FOUND" in page
     assert "<canvas" in page
+
+
+def test_pruned_plans_leave_no_files_and_lost_files_read_as_missing(tmp_path: Path) -> None:
+    history = PlanHistory(tmp_path / "h.sqlite3", keep=2)
+    for i in range(5):
+        history.put(_record(f"r{i}", size=100))
+    assert len(list(history.blob_dir.iterdir())) == 2 * 2  # request + scene per kept plan
+    key = history._db.execute("SELECT blob_key FROM plans WHERE request_id = 'r4'").fetchone()[0]
+    (history.blob_dir / f"{key}.request").write_bytes(b"short")  # a crash cut the file
+    assert history.get("r4") is None
+    (history.blob_dir / f"{key}.scene").unlink()
+    assert history.get("r4") is None and history.get("r3") is not None
+
+
+def test_interrupted_writes_are_cleaned_up_once_old(tmp_path: Path) -> None:
+    history = PlanHistory(tmp_path / "h.sqlite3")
+    history.put(_record("kept"))
+    history.close()
+    blobs = tmp_path / "h.sqlite3.blobs"
+    old, young = blobs / "deadbeef.request", blobs / ".cafe.scene.tmp"
+    old.write_bytes(b"x")
+    young.write_bytes(b"y")
+    os.utime(old, (1.0, 1.0))  # written long ago, never recorded
+    reopened = PlanHistory(tmp_path / "h.sqlite3")
+    assert not old.exists() and young.exists()  # young: maybe another gateway's write
+    assert reopened.get("kept") is not None
+
+
+def test_a_failed_insert_leaves_no_files(tmp_path: Path) -> None:
+    history = PlanHistory(tmp_path / "h.sqlite3")
+    with pytest.raises(sqlite3.Error):
+        history.put(PlanRecord(None, 0.0, "a", "b", 0, b"q", b"r", b"s"))  # type: ignore[arg-type]
+    assert list(history.blob_dir.iterdir()) == []
+
+
+def test_a_history_file_of_another_schema_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "h.sqlite3"
+    PlanHistory(path).close()
+    db = sqlite3.connect(path)
+    db.execute("PRAGMA user_version=99")
+    db.close()
+    with pytest.raises(sqlite3.DatabaseError, match="schema 99"):
+        PlanHistory(path)

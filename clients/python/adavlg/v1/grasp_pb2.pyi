@@ -1,6 +1,9 @@
+import datetime
+
 from adavlg.v1 import reasoner_pb2 as _reasoner_pb2
 from adavlg.v1 import tracker_pb2 as _tracker_pb2
 from adavlg.v1 import types_pb2 as _types_pb2
+from google.protobuf import timestamp_pb2 as _timestamp_pb2
 from google.protobuf.internal import containers as _containers
 from google.protobuf.internal import enum_type_wrapper as _enum_type_wrapper
 from google.protobuf import descriptor as _descriptor
@@ -104,3 +107,23 @@ class TrackGraspResponse(_message.Message):
     plan: PlanGraspResponse
     update: _tracker_pb2.TrackResponse
     def __init__(self, request_id: _Optional[str] = ..., plan: _Optional[_Union[PlanGraspResponse, _Mapping]] = ..., update: _Optional[_Union[_tracker_pb2.TrackResponse, _Mapping]] = ...) -> None: ...
+
+class GetPlanRequest(_message.Message):
+    __slots__ = ("request_id", "include_request")
+    REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
+    INCLUDE_REQUEST_FIELD_NUMBER: _ClassVar[int]
+    request_id: str
+    include_request: bool
+    def __init__(self, request_id: _Optional[str] = ..., include_request: _Optional[bool] = ...) -> None: ...
+
+class GetPlanResponse(_message.Message):
+    __slots__ = ("plan", "request", "hand", "planned_at")
+    PLAN_FIELD_NUMBER: _ClassVar[int]
+    REQUEST_FIELD_NUMBER: _ClassVar[int]
+    HAND_FIELD_NUMBER: _ClassVar[int]
+    PLANNED_AT_FIELD_NUMBER: _ClassVar[int]
+    plan: PlanGraspResponse
+    request: PlanGraspRequest
+    hand: str
+    planned_at: _timestamp_pb2.Timestamp
+    def __init__(self, plan: _Optional[_Union[PlanGraspResponse, _Mapping]] = ..., request: _Optional[_Union[PlanGraspRequest, _Mapping]] = ..., hand: _Optional[str] = ..., planned_at: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ...) -> None: ...

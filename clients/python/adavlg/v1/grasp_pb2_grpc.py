@@ -45,6 +45,11 @@ class GraspServiceStub:
                 request_serializer=adavlg_dot_v1_dot_grasp__pb2.TrackGraspRequest.SerializeToString,
                 response_deserializer=adavlg_dot_v1_dot_grasp__pb2.TrackGraspResponse.FromString,
                 _registered_method=True)
+        self.GetPlan = channel.unary_unary(
+                '/adavlg.v1.GraspService/GetPlan',
+                request_serializer=adavlg_dot_v1_dot_grasp__pb2.GetPlanRequest.SerializeToString,
+                response_deserializer=adavlg_dot_v1_dot_grasp__pb2.GetPlanResponse.FromString,
+                _registered_method=True)
 
 
 class GraspServiceServicer:
@@ -64,6 +69,14 @@ class GraspServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def GetPlan(self, request, context):
+        """A plan the gateway kept (HTTP GET /v1/grasps/{request_id}); NOT_FOUND once pruned or when
+        the plan history is off.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_GraspServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -76,6 +89,11 @@ def add_GraspServiceServicer_to_server(servicer, server):
                     servicer.TrackGrasp,
                     request_deserializer=adavlg_dot_v1_dot_grasp__pb2.TrackGraspRequest.FromString,
                     response_serializer=adavlg_dot_v1_dot_grasp__pb2.TrackGraspResponse.SerializeToString,
+            ),
+            'GetPlan': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetPlan,
+                    request_deserializer=adavlg_dot_v1_dot_grasp__pb2.GetPlanRequest.FromString,
+                    response_serializer=adavlg_dot_v1_dot_grasp__pb2.GetPlanResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -133,6 +151,33 @@ class GraspService:
             '/adavlg.v1.GraspService/TrackGrasp',
             adavlg_dot_v1_dot_grasp__pb2.TrackGraspRequest.SerializeToString,
             adavlg_dot_v1_dot_grasp__pb2.TrackGraspResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetPlan(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/adavlg.v1.GraspService/GetPlan',
+            adavlg_dot_v1_dot_grasp__pb2.GetPlanRequest.SerializeToString,
+            adavlg_dot_v1_dot_grasp__pb2.GetPlanResponse.FromString,
             options,
             channel_credentials,
             insecure,
