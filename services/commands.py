@@ -113,11 +113,15 @@ def check_bench_flags(args: argparse.Namespace) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from adavlg.client import AdavlgError
+    from services.stack import StackStartError
 
     try:
         return _bench(args)
     except AdavlgError as exc:  # the stack went away mid-run: finished trials are kept
         raise SystemExit(f"adavlg bench {args.bench_name}: stopped, the stack did not answer: "
+                         f"{exc}") from exc
+    except StackStartError as exc:
+        raise SystemExit(f"adavlg bench {args.bench_name}: the stack did not start: "
                          f"{exc}") from exc
 
 

@@ -7,6 +7,7 @@ lifespan, so one process serves HTTP 8080 and gRPC 50050 from the same orchestra
 from __future__ import annotations
 
 import asyncio
+import re
 from collections.abc import AsyncIterator, Awaitable
 from contextlib import asynccontextmanager
 from typing import Annotated, Protocol, TypeVar
@@ -245,22 +246,7 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         kept = await request.app.state.recorder.recent(limit)
         return [schemas.PlanSummaryOut.from_summary(k) for k in kept]
 
-    @app.get("/v1/grasps/{request_id}", tags=["grasps"], response_model=schemas.PlanGraspOut,
-             responses={200: {"content": {"application/x-protobuf": {}}, "description": (
-                 "JSON as POST /v1/grasps answers, or with Accept: application/x-protobuf "
-                 "the binary adavlg.v1.PlanGraspResponse")}, 404: PROBLEM_RESPONSES[404]})
-    async def get_plan(request_id: str, request: Request) -> Response:
-        """A kept plan, exactly as it was answered (the hand in header ``x-adavlg-hand``)."""
-        record = await kept_plan(request, request_id)
-        headers = {"x-adavlg-hand": record.hand}
-        if "application/x-protobuf" in request.headers.get("accept", ""):
-            return Response(record.response_pb, media_type="application/x-protobuf",
-                            headers=headers)
-        plan = schemas.PlanGraspOut.from_proto(
-            grasp_pb2.PlanGraspResponse.FromString(record.response_pb))
-        return JSONResponse(plan.model_dump(mode="json"), headers=headers)
-
-    @app.get("/v1/grasps/{request_id}/request", tags=["grasps"],
+    @app.get("/v1/grasps/{request_id:path}/request", tags=["grasps"],
              response_class=Response, responses={
                  200: {"content": {"application/x-protobuf": {}},
                        "description": "adavlg.v1.PlanGraspRequest, binary protobuf"},
@@ -269,10 +255,11 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         """The request of a kept plan as the gateway received it (binary
         ``adavlg.v1.PlanGraspRequest``), to replay or debug it."""
         record = await kept_plan(request, request_id)
+        name = re.sub(r"[^A-Za-z0-9._-]", "_", record.request_id)  # the id is the client's
         return Response(record.request_pb, media_type="application/x-protobuf", headers={
-            "content-disposition": f'attachment; filename="plan-{record.request_id}.binpb"'})
+            "content-disposition": f'attachment; filename="plan-{name}.binpb"'})
 
-    @app.get("/v1/grasps/{request_id}/viewer", tags=["grasps"], response_class=HTMLResponse,
+    @app.get("/v1/grasps/{request_id:path}/viewer", tags=["grasps"], response_class=HTMLResponse,
              responses={404: PROBLEM_RESPONSES[404]})
     async def view_plan(request_id: str, request: Request,
                         top: Annotated[int, Query(ge=1, le=64)] = 5) -> HTMLResponse:
@@ -294,6 +281,23 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
                 note = f"hand not drawn: its files do not build a model ({exc})"
         page = await asyncio.to_thread(render_viewer, record, model, top, note)
         return HTMLResponse(page)
+
+    # Request ids are the client's and may hold "/": the path converter takes them whole, and
+    # the plain route comes after the suffixed ones so ".../viewer" is not read as an id.
+    @app.get("/v1/grasps/{request_id:path}", tags=["grasps"], response_model=schemas.PlanGraspOut,
+             responses={200: {"content": {"application/x-protobuf": {}}, "description": (
+                 "JSON as POST /v1/grasps answers, or with Accept: application/x-protobuf "
+                 "the binary adavlg.v1.PlanGraspResponse")}, 404: PROBLEM_RESPONSES[404]})
+    async def get_plan(request_id: str, request: Request) -> Response:
+        """A kept plan, exactly as it was answered (the hand in header ``x-adavlg-hand``)."""
+        record = await kept_plan(request, request_id)
+        headers = {"x-adavlg-hand": record.hand}
+        if "application/x-protobuf" in request.headers.get("accept", ""):
+            return Response(record.response_pb, media_type="application/x-protobuf",
+                            headers=headers)
+        plan = schemas.PlanGraspOut.from_proto(
+            grasp_pb2.PlanGraspResponse.FromString(record.response_pb))
+        return JSONResponse(plan.model_dump(mode="json"), headers=headers)
 
     default_openapi = app.openapi
 

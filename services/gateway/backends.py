@@ -16,7 +16,7 @@ from adavlg.v1 import (
     tracker_pb2_grpc,
 )
 from services.runtime.config import BACKEND_NAMES, GRPC_SERVICE_NAMES, service_addr
-from services.runtime.server import GRPC_OPTIONS
+from services.runtime.server import GRPC_OPTIONS, ROUND_ROBIN
 
 
 @dataclass
@@ -32,7 +32,8 @@ class Backends:
 
     def open(self) -> None:
         for name, addr in self.addresses.items():
-            self.channels[name] = grpc.aio.insecure_channel(addr, options=GRPC_OPTIONS)
+            self.channels[name] = grpc.aio.insecure_channel(addr,
+                                                            options=[*GRPC_OPTIONS, ROUND_ROBIN])
         self.perception = perception_pb2_grpc.PerceptionServiceStub(self.channels["perception"])
         self.reasoner = reasoner_pb2_grpc.ReasonerServiceStub(self.channels["reasoner"])
         self.mapper = mapper_pb2_grpc.MapperServiceStub(self.channels["mapper"])

@@ -21,8 +21,10 @@ from prometheus_client import start_http_server
 from services.runtime.config import (
     GRPC_SERVICE_NAMES,
     MAX_MESSAGE_BYTES,
+    ConfigError,
     RuntimeSettings,
     bind_host,
+    env_float,
     listen_port,
     metrics_port,
 )
@@ -55,12 +57,30 @@ class ServiceDefinition:
     def full_name(self) -> str:
         return GRPC_SERVICE_NAMES[self.name]
 
+# Channel options of a client of several replicas (the gateway's backend channels): spread
+# calls over every address the target resolves to (a headless Service's pods); with one
+# address it is the same as the default.
+ROUND_ROBIN: tuple[str, Any] = ("grpc.lb_policy_name", "round_robin")
+
+
+def server_options() -> list[tuple[str, Any]]:
+    """GRPC_OPTIONS plus ADAVLG_GRPC_MAX_CONNECTION_AGE_S (0 = off): a server that closes
+    connections after that age (calls in flight get 30 s to finish) makes round-robin
+    clients re-resolve, so they find replicas added after they connected."""
+    age_s = env_float("ADAVLG_GRPC_MAX_CONNECTION_AGE_S", 0.0)
+    if age_s < 0:
+        raise ConfigError(f"ADAVLG_GRPC_MAX_CONNECTION_AGE_S={age_s:g} must be >= 0")
+    if not age_s:
+        return list(GRPC_OPTIONS)
+    return [*GRPC_OPTIONS, ("grpc.max_connection_age_ms", int(age_s * 1000)),
+            ("grpc.max_connection_age_grace_ms", 30_000)]
+
 
 def create_server(defn: ServiceDefinition, port: int, host: str | None = None,
                   ) -> tuple[grpc.aio.Server, health.aio.HealthServicer, int]:
     """Build (not start) the server; returns it, its health servicer and the bound port."""
     server = grpc.aio.server(interceptors=[ObservabilityInterceptor(defn.name)],
-                             options=GRPC_OPTIONS)
+                             options=server_options())
     defn.add_to_server(defn.servicer, server)
     health_servicer = health.aio.HealthServicer()
     health_pb2_grpc.add_HealthServicer_to_server(health_servicer, server)

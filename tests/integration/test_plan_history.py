@@ -8,6 +8,7 @@ import subprocess
 import sys
 import uuid
 from pathlib import Path
+from urllib.parse import quote
 
 import grpc
 import httpx
@@ -125,3 +126,15 @@ def test_the_plans_command_lists_plans_and_writes_a_viewer(stack: Stack, tmp_pat
                              env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert missing.returncode == 1 and "never-planned" in missing.stderr
     assert "Traceback" not in missing.stderr
+
+
+def test_any_request_id_is_kept_and_named_safely(stack: Stack) -> None:
+    rid = 'odd "id"/with spaces;x'
+    httpx.post(f"{stack.http_url}/v1/grasps", json=_body("parallel"), timeout=60,
+               headers={"x-request-id": rid})
+    path = quote(rid, safe="")
+    kept = httpx.get(f"{stack.http_url}/v1/grasps/{path}", timeout=10)
+    assert kept.status_code == 200 and kept.json()["request_id"] == rid
+    got = httpx.get(f"{stack.http_url}/v1/grasps/{path}/request", timeout=10)
+    assert got.headers["content-disposition"] == (
+        'attachment; filename="plan-odd__id__with_spaces_x.binpb"')
