@@ -63,8 +63,9 @@ def cmd_hands(args: argparse.Namespace) -> int:
     return build_cli(argv)
 
 
-def run_provenance() -> dict[str, str]:
-    """Commit and machine recorded with every benchmark result."""
+def run_provenance() -> dict[str, Any]:
+    """Commit, machine and the ADAVLG_* settings in force, recorded with every benchmark
+    result (a setting such as ADAVLG_GATEWAY_HISTORY= changes what a run measures)."""
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()
@@ -74,7 +75,9 @@ def run_provenance() -> dict[str, str]:
         commit, dirty = "unknown", False
     return {"commit": commit + ("-dirty" if dirty else ""), "machine": platform.machine(),
             "processor": platform.processor() or platform.machine(),
-            "cpus": str(os.cpu_count()), "python": platform.python_version()}
+            "cpus": str(os.cpu_count()), "python": platform.python_version(),
+            "environment": {k: v for k, v in sorted(os.environ.items())
+                            if k.startswith("ADAVLG_")}}
 
 
 def known_hands_or_exit(flag: str, names: list[str]) -> None:
