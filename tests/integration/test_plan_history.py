@@ -86,7 +86,6 @@ def test_a_grpc_plan_is_kept_and_replays_through_the_sdk(stack: Stack, tmp_path:
             client.get_plan("never-planned")
 
 
-
 def test_grpc_get_plan_answers_not_found_and_field_violations(stack: Stack) -> None:
     with grpc.insecure_channel(stack.grpc_target("gateway")) as channel:
         stub = grasp_pb2_grpc.GraspServiceStub(channel)
