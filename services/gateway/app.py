@@ -11,6 +11,7 @@ import re
 from collections.abc import AsyncIterator, Awaitable
 from contextlib import asynccontextmanager
 from typing import Annotated, Protocol, TypeVar
+from urllib.parse import quote
 
 import grpc
 from fastapi import FastAPI, Query, Request
@@ -224,7 +225,14 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
             if renamed == violations:
                 raise
             raise InvalidArgumentError(renamed) from exc
-        return schemas.PlanGraspOut.from_proto(response)
+        plan = schemas.PlanGraspOut.from_proto(response)
+        if request.app.state.recorder.history is None:
+            return plan
+        # Where the kept plan and its viewer are (RFC 8288 links).
+        base = f"/v1/grasps/{quote(response.request_id, safe='')}"
+        return JSONResponse(plan.model_dump(mode="json"), headers={
+            "content-location": base, "link": f'<{base}/viewer>; rel="alternate"; '
+                                              'type="text/html"'})
 
     async def kept_plan(request: Request, request_id: str) -> PlanRecord:
         recorder: PlanRecorder = request.app.state.recorder

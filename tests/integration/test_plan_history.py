@@ -29,6 +29,8 @@ def test_an_http_plan_is_kept_and_served_back_exactly(stack: Stack) -> None:
     posted = httpx.post(f"{stack.http_url}/v1/grasps", json=_body("dh3"), timeout=60,
                         headers={"x-request-id": rid})
     assert posted.status_code == 200 and posted.json()["grasps"]
+    assert posted.headers["content-location"] == f"/v1/grasps/{rid}"
+    assert posted.headers["link"].startswith(f"</v1/grasps/{rid}/viewer>")
     kept = httpx.get(f"{stack.http_url}/v1/grasps/{rid}", timeout=10)
     assert kept.status_code == 200 and kept.headers["x-adavlg-hand"] == "dh3"
     assert kept.json() == posted.json()
