@@ -26,6 +26,7 @@ from services.gateway.schemas import PlanGraspOut
 from services.gateway.viewer import ViewerGrasp, viewer_html
 from services.runtime.config import ConfigError, env_int, env_str
 from services.runtime.logs import get_logger
+from services.runtime.metrics import PLAN_WRITE_LATENCY, PLANS_KEPT
 
 if TYPE_CHECKING:
     from services.hands.model import HandModel
@@ -71,11 +72,12 @@ class PlanRecorder:
         request_id, created_unix_s = response.request_id, time.time()
 
         def write() -> None:  # serialising a few MB of views is worth keeping off the loop
-            history.put(PlanRecord(
-                request_id=request_id, created_unix_s=created_unix_s, hand=request.hand,
-                mode=checks.MODE_NAMES.get(response.mode, "unspecified"),
-                n_grasps=len(response.grasps), request_pb=request.SerializeToString(),
-                response_pb=response.SerializeToString(), scene_npz=scene.to_npz()))
+            with PLAN_WRITE_LATENCY.time():
+                history.put(PlanRecord(
+                    request_id=request_id, created_unix_s=created_unix_s, hand=request.hand,
+                    mode=checks.MODE_NAMES.get(response.mode, "unspecified"),
+                    n_grasps=len(response.grasps), request_pb=request.SerializeToString(),
+                    response_pb=response.SerializeToString(), scene_npz=scene.to_npz()))
 
         task = asyncio.ensure_future(asyncio.to_thread(write))
         self._pending[request_id] = task
@@ -85,8 +87,11 @@ class PlanRecorder:
         if self._pending.get(request_id) is task:
             del self._pending[request_id]
         if not task.cancelled() and task.exception() is not None:
+            PLANS_KEPT.labels(result="failed").inc()
             _log.warning("plan not kept in the history", request_id=request_id,
                          error=repr(task.exception()))
+        elif not task.cancelled():
+            PLANS_KEPT.labels(result="ok").inc()
 
     async def get(self, request_id: str) -> PlanRecord | None:
         if self.history is None:

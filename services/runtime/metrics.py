@@ -15,3 +15,10 @@ HTTP_LATENCY = Histogram(
     "adavlg_http_latency_seconds", "Gateway HTTP latency.", ["route", "method", "status"],
     buckets=(0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30),
 )
+PLANS_KEPT = Counter("adavlg_plans_kept_total",
+                     "Plans the gateway wrote to its history, by result (ok, failed).",
+                     ["result"])
+PLAN_WRITE_LATENCY = Histogram(
+    "adavlg_plan_write_seconds", "Writing one plan to the history (after the answer).",
+    buckets=(0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1),
+)

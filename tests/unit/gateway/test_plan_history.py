@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from prometheus_client import REGISTRY
 
 from adavlg.v1 import grasp_pb2
 from services.gateway.history import PlanHistory, PlanRecord, SceneSnapshot
@@ -97,6 +98,10 @@ def test_scene_snapshot_round_trips(with_colors: bool) -> None:
         assert back.colors is None
 
 
+def _kept(result: str) -> float:
+    return REGISTRY.get_sample_value("adavlg_plans_kept_total", {"result": result}) or 0.0
+
+
 class _Planner:
     async def plan_with_scene(self, request: grasp_pb2.PlanGraspRequest,
                               ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
@@ -122,7 +127,9 @@ def test_recorder_answers_then_keeps_and_a_read_right_after_finds_it(tmp_path: P
         await recorder.close()
         return record
 
+    ok_before = _kept("ok")
     record = asyncio.run(go())
+    assert _kept("ok") == ok_before + 1
     assert record is not None and record.hand == "dh3" and record.mode == "interface"
     assert record.n_grasps == 1
     assert grasp_pb2.PlanGraspRequest.FromString(record.request_pb).hand == "dh3"
@@ -138,8 +145,10 @@ def test_a_failed_write_never_fails_the_plan(tmp_path: Path) -> None:
         await recorder.close()
         return response, record
 
+    failed_before = _kept("failed")
     response, record = asyncio.run(go())
     assert len(response.grasps) == 1 and record is None
+    assert _kept("failed") == failed_before + 1  # counted, for an alert on /metrics
 
 
 def test_without_a_history_nothing_is_kept() -> None:
