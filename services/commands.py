@@ -112,6 +112,20 @@ def check_bench_flags(args: argparse.Namespace) -> None:
                          f"{', '.join(CLUTTER_LEVELS)}")
     counts_or_exit((("--scenes", args.scenes), ("--repeats", args.repeats)))
     _in_range_or_exit(args, {"arm-error-mm": (0.0, 50.0), "arm-error-deg": (0.0, 30.0)})
+    if args.bench_name == "clutter":
+        scene_seeds_or_exit(args.split or "heldout", args.seed, args.scenes or 1)
+
+
+def scene_seeds_or_exit(split: str, seed: int, scenes: int) -> None:
+    """Every scene seed of a run (seed .. seed + scenes - 1) must belong to its split."""
+    from sim_harness.splits import HELDOUT_SCENE_SEED_MIN, scene_seed_split_ok
+
+    bad = next((s for s in (seed, seed + scenes - 1) if not scene_seed_split_ok(split, s)), None)
+    if bad is not None:
+        rule = (f">= {HELDOUT_SCENE_SEED_MIN:,}" if split == "heldout"
+                else f"below {HELDOUT_SCENE_SEED_MIN:,} (e.g. --seed 0)")
+        raise SystemExit(f"--seed: scene seed {bad:,} is not a {split} scene seed; {split} "
+                         f"scenes use seeds {rule}")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -19,6 +19,7 @@ from sim_harness.loop import (
     draw_grasp_png,
     picture_cameras,
     render_pictures,
+    save_viewer_page,
     target_body,
     views_from_frames,
 )
@@ -53,7 +54,7 @@ def main_job(client: GraspClient, out_dir: Path) -> int:
                 print(f"  {hand:<9} no grasp ({result.empty_reason}); stage ms: {stages}")
                 failures += hand == "allegro"
                 continue
-            viewer = _save_viewer(client, result.request_id, out_dir / f"{hand}_plan.html")
+            viewer, why = save_viewer_page(client, result.request_id, out_dir / f"{hand}_plan.html")
             g = result.grasps[0]
             command = GraspCommand.from_proto(g)
             asset = HandAsset.from_api(client.get_hand(hand))
@@ -77,16 +78,9 @@ def main_job(client: GraspClient, out_dir: Path) -> int:
                   f" ms ({stages})")
             print(f"  {'':<9} pictures: {grasp_png}, {lift_png}" if lift_png.exists() else
                   f"  {'':<9} picture: {grasp_png}")
-            print(f"  {'':<9} 3-D view of the plan: {viewer}")
+            print(f"  {'':<9} 3-D view of the plan: {viewer or f'none ({why})'}")
             failures += hand == "allegro" and not outcome.success
         finally:
             world.close()
     return 1 if failures else 0
 
-
-def _save_viewer(client: GraspClient, request_id: str, path: Path) -> str:
-    """The gateway's 3-D page of the plan, or why there is none (the demo goes on)."""
-    try:
-        return str(client.save_viewer(request_id, path))
-    except AdavlgError as exc:
-        return f"none ({exc})"

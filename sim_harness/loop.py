@@ -63,6 +63,7 @@ class TrialRecord:
     oracle: list[str] = field(default_factory=list)
     request_id: str = ""
     image: str = ""
+    viewer: str = ""  # the gateway's 3-D page of the plan, written with the picture
     ranking: str = ""  # what ordered the candidates (the gateway's answer)
     scorer_weights: str = ""  # the decision model behind a scorer ranking (name@sha256 prefix)
     # the stack's planning settings (e.g. perception's segmentation), as the bench was told
@@ -177,6 +178,10 @@ def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str 
         rec.stage_ms = result.stage_ms
         rec.request_id = result.request_id
         rec.candidates = len(result)
+        if image_dir is not None:  # every trial, an empty plan too: it shows why
+            rec.viewer, _ = save_viewer_page(
+                client, result.request_id,
+                image_dir / f"{asset.name}_{scene.level}_{scene.seed}_plan.html")
         if not len(result):
             return rec
         rec.ranking = result.ranking  # an empty answer ranked nothing
@@ -200,6 +205,18 @@ def run_trial(client: GraspClient, asset: HandAsset, scene: Scene, *, mode: str 
         return rec
     finally:
         world.close()
+
+
+def save_viewer_page(client: GraspClient, request_id: str, path: Path) -> tuple[str, str]:
+    """(the gateway's 3-D page of a plan written to ``path``, "") or ("", why there is none,
+    e.g. the gateway keeps no plans): a trial or the demo never fails for want of a page."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        return str(client.save_viewer(request_id, path)), ""
+    except AdavlgError as exc:
+        if stack_down(exc):
+            raise
+        return "", str(exc)
 
 
 def _oracle_plan(client: GraspClient, world: World, hand: str) -> PlanResult:

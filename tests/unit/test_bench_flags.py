@@ -50,6 +50,13 @@ def test_scorer_commands_refuse_bad_flags_in_one_line_before_any_work(
     (["bench", "clutter", "--scenes", "0"], "--scenes must be at least 1, not 0"),
     (["bench", "mapper", "--repeats", "0"], "--repeats must be at least 1, not 0"),
     (["bench", "e2e", "--repeats", "-2"], "--repeats must be at least 1, not -2"),
+    # The default seed is held-out's: a validation run must pick its own (was a traceback).
+    (["bench", "clutter", "--split", "validation"], "--seed: scene seed 1,000,000 is not a "
+                                                    "validation scene seed"),
+    (["bench", "clutter", "--seed", "999990", "--scenes", "5"], "--seed: scene seed 999,990 "
+                                                                "is not a heldout scene seed"),
+    (["bench", "clutter", "--split", "train", "--seed", "999998", "--scenes", "3"],
+     "--seed: scene seed 1,000,000 is not a train scene seed"),
 ])
 def test_bench_refuses_hands_levels_and_counts_it_cannot_run(
         argv: list[str], message: str, tmp_path: Path) -> None:
