@@ -257,7 +257,7 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
     from services.perception.instances import DEFAULT_SEGMENTATION
     from services.runtime.config import env_int, env_str, gateway_http_url, service_addr
     from services.stack import running_stack
-    from sim_harness.loop import run_clutter_bench, table_markdown
+    from sim_harness.loop import run_clutter_bench
 
     hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
     levels = (args.level or "dense,random,loose").split(",")
@@ -315,11 +315,8 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
                                                                      args.arm_error_deg)
                 rows.append(summary)
 
-    def table_of(r: dict[str, Any]) -> tuple:  # rows from before the arm error: none
-        return r["ranking"], r["split"], r.get("arm_error_mm", 0.0), r.get("arm_error_deg", 0.0)
-
     def row_key(r: dict[str, Any]) -> tuple:
-        return r.get("hand"), r.get("level"), r.get("mode"), *table_of(r)
+        return r.get("hand"), r.get("level"), r.get("mode"), *clutter_table_of(r)
 
     previous = json.loads(out.read_text()).get("rows", []) if out.is_file() else []
     fresh = {row_key(r) for r in rows}
@@ -328,11 +325,27 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
               "command": " ".join(["adavlg", "bench", "clutter", *args.argv_tail]),
               "rows": kept + rows}
     out.write_text(json.dumps(result, indent=2) + "\n")
-    tables = []
-    groups = sorted({table_of(r) for r in result["rows"]}, key=lambda g: (g[0] != "scorer", *g))
+    md = write_clutter_report(result["rows"], out)
+    print(md)
+    print(f"chart: {out.with_suffix('.png')}")
+    return 0
+
+
+def clutter_table_of(r: dict[str, Any]) -> tuple:
+    """The table a clutter row belongs to (rows from before the arm error: none)."""
+    return r["ranking"], r["split"], r.get("arm_error_mm", 0.0), r.get("arm_error_deg", 0.0)
+
+
+def write_clutter_report(rows: list[dict[str, Any]], out: Path) -> str:
+    """The Markdown tables (``out``.md) and the bar chart (``out``.png) of clutter rows, one
+    table and one bar series per ranking / split / arm error; returns the Markdown."""
+    from sim_harness.loop import plot_clutter, table_markdown
+
+    tables, charted = [], []
+    groups = sorted({clutter_table_of(r) for r in rows}, key=lambda g: (g[0] != "scorer", *g))
     for group in groups:
         ranking, split, error_mm, error_deg = group
-        sub = [r for r in result["rows"] if table_of(r) == group]
+        sub = [r for r in rows if clutter_table_of(r) == group]
         weights = sorted({r.get("scorer_weights", "") for r in sub} - {""})
         models = [f"model {', '.join(weights)}"] if weights else (
             [] if ranking.startswith("cgr_") else ["an earlier model"])
@@ -349,10 +362,11 @@ def bench_clutter(args: argparse.Namespace, out: Path) -> int:
         tables.append(table_markdown(sub, f"Clutter grasping, {split} split, top-1 "
                                           f"success (trials), ranking {ranking}{by}, "
                                           f"mode {sub[0]['mode']}{arm}"))
+        charted.append((f"{split}: {ranking}{by}{arm}", sub))
     md = "\n".join(tables)
     out.with_suffix(".md").write_text(md)
-    print(md)
-    return 0
+    plot_clutter(charted, out.with_suffix(".png"))
+    return md
 
 
 def has_trial_shards(root: Path) -> bool:

@@ -332,3 +332,55 @@ def table_markdown(rows: list[dict[str, Any]], title: str) -> str:
               ""]
     return "\n".join(lines)
 
+
+
+def wilson_interval(successes: float, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate (honest at 0 % and 100 % too)."""
+    if trials == 0:
+        return 0.0, 1.0
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return max(centre - half, 0.0), min(centre + half, 1.0)
+
+
+def plot_clutter(groups: list[tuple[str, list[dict[str, Any]]]], path: Path) -> None:
+    """Grouped bars: top-1 success per hand (all levels pooled) and overall, one bar per
+    labelled group of rows, with 95 % Wilson intervals and the trial counts."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    hands = sorted({r["hand"] for _, rows in groups for r in rows})
+    columns = [*hands, "all hands"]
+    fig, ax = plt.subplots(figsize=(2.2 * len(columns) + 2, 4.6))
+    width = 0.8 / max(len(groups), 1)
+    for g, (label, rows) in enumerate(groups):
+        rates, lows, highs, counts = [], [], [], []
+        for col in columns:
+            sel = [r for r in rows if col in (r["hand"], "all hands")]
+            trials = sum(r["trials"] for r in sel)
+            wins = sum(r["success_rate"] * r["trials"] for r in sel)
+            rate = wins / trials if trials else np.nan
+            lo, hi = wilson_interval(wins, trials)
+            rates.append(rate)
+            lows.append(rate - lo if trials else 0.0)
+            highs.append(hi - rate if trials else 0.0)
+            counts.append(trials)
+        x = np.arange(len(columns)) + (g - (len(groups) - 1) / 2) * width
+        bars = ax.bar(x, rates, width, yerr=[lows, highs], capsize=3, label=label)
+        for bar, rate, high, n in zip(bars, rates, highs, counts, strict=True):
+            if n:  # above the interval, so the two never overlap
+                ax.annotate(f"{rate:.0%}\n({n})",
+                            (bar.get_x() + bar.get_width() / 2, rate + high),
+                            xytext=(0, 2), textcoords="offset points", ha="center",
+                            va="bottom", fontsize=7)
+    ax.set_xticks(np.arange(len(columns)), columns)
+    ax.set_ylim(0, 1.25)
+    ax.set_ylabel("top-1 success (95 % Wilson interval)")
+    ax.set_title("Clutter grasping, all levels pooled (trials)")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
