@@ -187,12 +187,12 @@ class GraspPlanner:
                                                 metadata=self.metadata())
         stage_ms = {"mapper": (time.perf_counter() - t0) * 1000}
         grasps = list(mapped.grasps)
-        ranking = types_pb2.RANKING_CGR_PROBABILITY
+        ranking, model = types_pb2.RANKING_CGR_PROBABILITY, ""
         if grasps:
             t0 = time.perf_counter()
             try:
-                ranking, grasps = await self._rank(request.hand, interface.object, grasps,
-                                                   deadline, objects)
+                ranking, grasps, model = await self._rank(request.hand, interface.object,
+                                                          grasps, deadline, objects)
             except grpc.aio.AioRpcError as exc:
                 if object_field is None or exc.code() != grpc.StatusCode.INVALID_ARGUMENT:
                     raise
@@ -201,7 +201,8 @@ class GraspPlanner:
             grasps = grasps[:wanted]
             stage_ms["scorer"] = (time.perf_counter() - t0) * 1000
         response = grasp_pb2.PlanGraspResponse(
-            grasps=grasps, ranking=ranking, candidates_generated=mapped.stats.generated,
+            grasps=grasps, ranking=ranking, scorer_model_version=model,
+            candidates_generated=mapped.stats.generated,
             candidates_rejected=mapped.stats.rejected_collision
             + mapped.stats.rejected_constraints)
         response.timings.stage_ms.update(stage_ms)
@@ -241,8 +242,9 @@ class GraspPlanner:
     async def _rank(self, hand: str, obj: types_pb2.ObjectGeometry,
                     grasps: list[types_pb2.HandGrasp], deadline: Deadline,
                     objects: dict[int, types_pb2.ObjectGeometry] | None = None,
-                    ) -> tuple[int, list[types_pb2.HandGrasp]]:
+                    ) -> tuple[int, list[types_pb2.HandGrasp], str]:
         """Rank by the scorer's beta (beta > 0.5 first); fall back to CGR probability order.
+        Also returns the scorer's model version ("" when it did not score).
 
         Candidates are scored per instance against that instance's geometry in ``objects``
         (one Score call each, concurrently), the rest against ``obj``. The mapper already
@@ -252,11 +254,11 @@ class GraspPlanner:
         """
         objects = objects or {}
         try:
-            beta, contacts = await self._score(hand, obj, grasps, deadline, objects)
+            beta, contacts, model = await self._score(hand, obj, grasps, deadline, objects)
         except grpc.aio.AioRpcError as exc:
             if exc.code() in (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
                               grpc.StatusCode.DEADLINE_EXCEEDED):
-                return self._rank_without_scorer(hand, grasps)
+                return (*self._rank_without_scorer(hand, grasps), "")
             raise
         for g, b, c in zip(grasps, beta, contacts, strict=True):
             g.score = float(b)
@@ -275,26 +277,27 @@ class GraspPlanner:
         if top:
             shifts = compose.axis_shifts_m(self.robust_step_m)
             try:
-                shifted, _ = await self._score(hand, obj, compose.shifted_grasps(top, shifts),
-                                               deadline, objects)
+                shifted, _, _ = await self._score(hand, obj, compose.shifted_grasps(top, shifts),
+                                                  deadline, objects)
             except grpc.aio.AioRpcError as exc:
                 if exc.code() not in (grpc.StatusCode.UNAVAILABLE,
                                       grpc.StatusCode.DEADLINE_EXCEEDED):
                     raise
-                return ranking, grasps  # point beta: still a scorer ranking
+                return ranking, grasps, model  # point beta: still a scorer ranking
             mean = (np.array([g.score for g in top]) + shifted.reshape(len(top), -1).sum(1)) / (
                 1 + len(shifts))
             for g, b in zip(top, mean, strict=True):
                 g.score = float(b)
             grasps[:len(top)] = sorted(top, key=key)
-        return ranking, grasps
+        return ranking, grasps, model
 
     async def _score(self, hand: str, obj: types_pb2.ObjectGeometry,
                      grasps: list[types_pb2.HandGrasp], deadline: Deadline,
                      objects: dict[int, types_pb2.ObjectGeometry],
-                     ) -> tuple[np.ndarray, np.ndarray]:
+                     ) -> tuple[np.ndarray, np.ndarray, str]:
         """beta and contact count per candidate (request order), each instance's candidates
-        scored against that instance's geometry (one Score call each, concurrently)."""
+        scored against that instance's geometry (one Score call each, concurrently), and the
+        scorer's model version."""
         groups = compose.group_by_instance(
             np.array([g.source.instance_id for g in grasps], np.int64), set(objects))
         timeout = min(deadline.remaining(), self.scorer_budget_s)
@@ -310,4 +313,4 @@ class GraspPlanner:
             beta[idx] = from_ndarray(scored.stability, "scorer.stability", shape=(len(idx),))
             contacts[idx] = from_ndarray(scored.contact_counts, "scorer.contact_counts",
                                          shape=(len(idx),))
-        return beta, contacts
+        return beta, contacts, answers[0].model_version if answers else ""

@@ -164,6 +164,7 @@ def plan_facts(record: PlanRecord, plan: PlanGraspOut) -> dict[str, str]:
              "planned at (UTC)": time.strftime("%Y-%m-%d %H:%M:%S",
                                                time.gmtime(record.created_unix_s)),
              "hand": record.hand, "mode": plan.mode, "ranking": plan.ranking,
+             "scorer model": plan.scorer_model_version or "none",
              "grasps": str(len(plan.grasps)),
              "candidates generated / rejected":
                  f"{plan.candidates_generated} / {plan.candidates_rejected}",

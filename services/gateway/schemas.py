@@ -312,6 +312,7 @@ class PlanGraspOut(BaseModel):
     scene_id: str = ""
     target_instance_id: int = 0
     empty_reason: str = ""
+    scorer_model_version: str = ""
     timings: TimingsOut
 
     @classmethod
@@ -322,6 +323,7 @@ class PlanGraspOut(BaseModel):
                    candidates_generated=r.candidates_generated,
                    candidates_rejected=r.candidates_rejected, scene_id=r.scene_id,
                    target_instance_id=r.target.instance_id, empty_reason=r.empty_reason,
+                   scorer_model_version=r.scorer_model_version,
                    timings=TimingsOut(stage_ms=dict(r.timings.stage_ms),
                                       total_ms=r.timings.total_ms))
 

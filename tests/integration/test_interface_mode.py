@@ -63,6 +63,7 @@ def test_interface_mode_returns_ranked_executable_grasps(stack: Stack, hand: str
     # The committed decision model ranks every hand's candidates: stable (beta > 0.5) first,
     # each group by beta x the hand's measured type prior.
     assert body["ranking"] == "scorer_type_prior" and body["mode"] == "interface"
+    assert body["scorer_model_version"].startswith("decision_model.pt@")  # which model ranked
     grasps = body["grasps"]
     assert grasps, body
     priors = load_type_priors()[hand]

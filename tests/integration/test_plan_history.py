@@ -59,6 +59,7 @@ def test_the_viewer_draws_the_kept_plan_offline(stack: Stack) -> None:
     assert "<canvas" in html and not re.search(r"https?://", html)
     assert rid in html and posted["grasps"][0]["grasp_type"] in html
     assert "hand not drawn" not in html
+    assert posted["scorer_model_version"] and posted["scorer_model_version"] in html
 
 
 def test_unknown_plans_and_bad_queries_are_problems(stack: Stack) -> None:

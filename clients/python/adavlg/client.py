@@ -93,6 +93,7 @@ class PlanResult:
     scene_id: str = ""
     target_instance_id: int = 0
     empty_reason: str = ""
+    scorer_model_version: str = ""  # the decision model that scored them ("" = no scorer)
 
     def __len__(self) -> int:
         return len(self.grasps)
@@ -113,7 +114,7 @@ class PlanResult:
             scores=np.array([g.score for g in gs]), widths_m=np.array([g.width_m for g in gs]),
             stage_ms=dict(r.timings.stage_ms), total_ms=r.timings.total_ms, grasps=gs,
             scene_id=r.scene_id, target_instance_id=r.target.instance_id,
-            empty_reason=r.empty_reason)
+            empty_reason=r.empty_reason, scorer_model_version=r.scorer_model_version)
 
 
 def cgr_array(contact_points_m: np.ndarray, approaches: np.ndarray, baselines: np.ndarray,

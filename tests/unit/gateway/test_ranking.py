@@ -31,7 +31,8 @@ class _Scorer:
             raise _Unimplemented()
         return scorer_pb2.ScoreResponse(
             stability=to_ndarray(np.array(self.beta, np.float32)),
-            contact_counts=to_ndarray(np.arange(len(self.beta), dtype=np.int32)))
+            contact_counts=to_ndarray(np.arange(len(self.beta), dtype=np.int32)),
+            model_version="fake.pt@abc")
 
 
 def _grasps() -> list[types_pb2.HandGrasp]:
@@ -46,7 +47,7 @@ def _planner(beta: list[float] | None) -> GraspPlanner:
     return planner
 
 
-def _rank(planner: GraspPlanner) -> tuple[int, list[types_pb2.HandGrasp]]:
+def _rank(planner: GraspPlanner) -> tuple[int, list[types_pb2.HandGrasp], str]:
     return asyncio.run(planner._rank("dh3", types_pb2.ObjectGeometry(), _grasps(),
                                      Deadline(5.0)))
 
@@ -54,22 +55,22 @@ def _rank(planner: GraspPlanner) -> tuple[int, list[types_pb2.HandGrasp]]:
 def test_scorer_beta_orders_candidates_and_reports_contacts() -> None:
     planner = _planner([0.2, 0.7, 0.95, 0.5])
     planner.scorer_ranking = "scorer"
-    ranking, grasps = _rank(planner)
-    assert ranking == types_pb2.RANKING_SCORER
+    ranking, grasps, model = _rank(planner)
+    assert ranking == types_pb2.RANKING_SCORER and model == "fake.pt@abc"
     assert [g.grasp_type for g in grasps] == ["pose3", "pose2", "pose4", "pose1"]
     assert [round(g.score, 2) for g in grasps] == [0.95, 0.7, 0.5, 0.2]
     assert [g.contact_count for g in grasps] == [2, 1, 3, 0]
 
 
 def test_without_a_scorer_model_the_type_prior_ranks() -> None:
-    ranking, grasps = _rank(_planner(None))
-    assert ranking == types_pb2.RANKING_CGR_TYPE_PRIOR
+    ranking, grasps, model = _rank(_planner(None))
+    assert ranking == types_pb2.RANKING_CGR_TYPE_PRIOR and model == ""  # nothing scored
     # 0.9*0.1, 0.8*0.9, 0.7*0.5, 0.6*0.5
     assert [g.grasp_type for g in grasps] == ["pose2", "pose3", "pose4", "pose1"]
 
 
 def test_scorer_type_prior_keeps_stable_grasps_first_and_weighs_them_by_type() -> None:
-    ranking, grasps = _rank(_planner([0.2, 0.7, 0.95, 0.6]))  # the default
+    ranking, grasps, _ = _rank(_planner([0.2, 0.7, 0.95, 0.6]))  # the default
     assert ranking == types_pb2.RANKING_SCORER_TYPE_PRIOR
     # stable: pose2 0.7*0.9=0.63, pose3 0.95*0.5=0.475, pose4 0.6*0.5=0.3; then pose1 (0.2)
     assert [g.grasp_type for g in grasps] == ["pose2", "pose3", "pose4", "pose1"]
@@ -103,7 +104,7 @@ def test_every_candidate_is_scored_against_its_own_instance_in_clutter() -> None
                                   source=types_pb2.ContactGrasp(instance_id=inst))
               for i, inst in enumerate((9, 7, 9, 0))]
     whole = types_pb2.ObjectGeometry(instance_id=5)  # the interface's union of instances
-    _, ranked = asyncio.run(planner._rank("dh3", whole, grasps, Deadline(5.0), objects))
+    _, ranked, _ = asyncio.run(planner._rank("dh3", whole, grasps, Deadline(5.0), objects))
     by_type = {g.grasp_type: (round(g.score, 2), g.contact_count) for g in ranked}
     assert by_type == {"g0": (0.9, 9), "g1": (0.7, 7), "g2": (0.9, 9), "g3": (0.5, 5)}
     seen = {r.object.instance_id: len(r.candidates) for r in scorer.requests}
@@ -145,13 +146,13 @@ def test_robust_reranking_prefers_a_grasp_whose_neighbourhood_also_holds() -> No
     scorer = _PeakScorer()
     planner = GraspPlanner(SimpleNamespace(scorer=scorer))  # type: ignore[arg-type]
     planner.scorer_ranking = "scorer"
-    _, point = asyncio.run(planner._rank("dh3", types_pb2.ObjectGeometry(),
+    _, point, _ = asyncio.run(planner._rank("dh3", types_pb2.ObjectGeometry(),
                                          [types_pb2.HandGrasp.FromString(
                                              g.SerializeToString()) for g in grasps],
                                          Deadline(5.0)))
     assert [g.grasp_type for g in point] == ["pose1", "pose2", "pose3"]
     planner.robust_top, planner.robust_step_m = 2, 0.003
-    _, robust = asyncio.run(planner._rank("dh3", types_pb2.ObjectGeometry(), grasps,
+    _, robust, _ = asyncio.run(planner._rank("dh3", types_pb2.ObjectGeometry(), grasps,
                                           Deadline(5.0)))
     assert [g.grasp_type for g in robust] == ["pose2", "pose1", "pose3"]
     assert [round(g.score, 3) for g in robust] == [0.9, round((0.99 + 6 * 0.2) / 7, 3), 0.2]

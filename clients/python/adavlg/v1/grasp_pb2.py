@@ -28,29 +28,29 @@ from adavlg.v1 import types_pb2 as adavlg_dot_v1_dot_types__pb2
 from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x15\x61\x64\x61vlg/v1/grasp.proto\x12\tadavlg.v1\x1a\x18\x61\x64\x61vlg/v1/reasoner.proto\x1a\x17\x61\x64\x61vlg/v1/tracker.proto\x1a\x15\x61\x64\x61vlg/v1/types.proto\x1a\x1fgoogle/protobuf/timestamp.proto\"\xbb\x03\n\x10PlanGraspRequest\x12\x0c\n\x04hand\x18\x01 \x01(\t\x12\"\n\x04mode\x18\x02 \x01(\x0e\x32\x14.adavlg.v1.GraspMode\x12,\n\tinterface\x18\x03 \x01(\x0b\x32\x19.adavlg.v1.GraspInterface\x12$\n\x05views\x18\x04 \x03(\x0b\x32\x15.adavlg.v1.CameraView\x12\x13\n\x0binstruction\x18\x05 \x01(\t\x12)\n\x06target\x18\x06 \x01(\x0b\x32\x19.adavlg.v1.TargetSelector\x12\x30\n\x0b\x63onstraints\x18\x07 \x01(\x0b\x32\x1b.adavlg.v1.GraspConstraints\x12*\n\x0escene_points_m\x18\x08 \x01(\x0b\x32\x12.adavlg.v1.NdArray\x12\x16\n\ttable_z_m\x18\t \x01(\x01H\x00\x88\x01\x01\x12\'\n\tworkspace\x18\n \x01(\x0b\x32\x14.adavlg.v1.Workspace\x12\x34\n\x10reasoner_backend\x18\x0b \x01(\x0e\x32\x1a.adavlg.v1.ReasonerBackendB\x0c\n\n_table_z_m\"\x9c\x01\n\nTargetInfo\x12\x13\n\x0binstance_id\x18\x01 \x01(\x05\x12\x0e\n\x06object\x18\x02 \x01(\t\x12\x17\n\x0f\x66unctional_part\x18\x03 \x01(\t\x12\x13\n\x0bgrasp_types\x18\x04 \x03(\t\x12\'\n\x05steps\x18\x05 \x03(\x0b\x32\x18.adavlg.v1.ReasoningStep\x12\x12\n\nconfidence\x18\x06 \x01(\x01\"\xc5\x02\n\x11PlanGraspResponse\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12$\n\x06grasps\x18\x02 \x03(\x0b\x32\x14.adavlg.v1.HandGrasp\x12#\n\x07ranking\x18\x03 \x01(\x0e\x32\x12.adavlg.v1.Ranking\x12\"\n\x04mode\x18\x04 \x01(\x0e\x32\x14.adavlg.v1.GraspMode\x12\x10\n\x08scene_id\x18\x05 \x01(\t\x12%\n\x06target\x18\x06 \x01(\x0b\x32\x15.adavlg.v1.TargetInfo\x12\x1c\n\x14\x63\x61ndidates_generated\x18\x07 \x01(\x04\x12\x1b\n\x13\x63\x61ndidates_rejected\x18\x08 \x01(\x04\x12#\n\x07timings\x18\t \x01(\x0b\x32\x12.adavlg.v1.Timings\x12\x14\n\x0c\x65mpty_reason\x18\n \x01(\t\"t\n\x11TrackGraspRequest\x12,\n\x05start\x18\x01 \x01(\x0b\x32\x1b.adavlg.v1.PlanGraspRequestH\x00\x12&\n\x05\x66rame\x18\x02 \x01(\x0b\x32\x15.adavlg.v1.TrackFrameH\x00\x42\t\n\x07message\"~\n\x12TrackGraspResponse\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12*\n\x04plan\x18\x02 \x01(\x0b\x32\x1c.adavlg.v1.PlanGraspResponse\x12(\n\x06update\x18\x03 \x01(\x0b\x32\x18.adavlg.v1.TrackResponse\"=\n\x0eGetPlanRequest\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12\x17\n\x0finclude_request\x18\x02 \x01(\x08\"\xa9\x01\n\x0fGetPlanResponse\x12*\n\x04plan\x18\x01 \x01(\x0b\x32\x1c.adavlg.v1.PlanGraspResponse\x12,\n\x07request\x18\x02 \x01(\x0b\x32\x1b.adavlg.v1.PlanGraspRequest\x12\x0c\n\x04hand\x18\x03 \x01(\t\x12.\n\nplanned_at\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp*v\n\tGraspMode\x12\x1a\n\x16GRASP_MODE_UNSPECIFIED\x10\x00\x12\x18\n\x14GRASP_MODE_INTERFACE\x10\x01\x12\x18\n\x14GRASP_MODE_CLUTTERED\x10\x02\x12\x19\n\x15GRASP_MODE_FUNCTIONAL\x10\x03\x32\xe7\x01\n\x0cGraspService\x12\x46\n\tPlanGrasp\x12\x1b.adavlg.v1.PlanGraspRequest\x1a\x1c.adavlg.v1.PlanGraspResponse\x12M\n\nTrackGrasp\x12\x1c.adavlg.v1.TrackGraspRequest\x1a\x1d.adavlg.v1.TrackGraspResponse(\x01\x30\x01\x12@\n\x07GetPlan\x12\x19.adavlg.v1.GetPlanRequest\x1a\x1a.adavlg.v1.GetPlanResponseb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x15\x61\x64\x61vlg/v1/grasp.proto\x12\tadavlg.v1\x1a\x18\x61\x64\x61vlg/v1/reasoner.proto\x1a\x17\x61\x64\x61vlg/v1/tracker.proto\x1a\x15\x61\x64\x61vlg/v1/types.proto\x1a\x1fgoogle/protobuf/timestamp.proto\"\xbb\x03\n\x10PlanGraspRequest\x12\x0c\n\x04hand\x18\x01 \x01(\t\x12\"\n\x04mode\x18\x02 \x01(\x0e\x32\x14.adavlg.v1.GraspMode\x12,\n\tinterface\x18\x03 \x01(\x0b\x32\x19.adavlg.v1.GraspInterface\x12$\n\x05views\x18\x04 \x03(\x0b\x32\x15.adavlg.v1.CameraView\x12\x13\n\x0binstruction\x18\x05 \x01(\t\x12)\n\x06target\x18\x06 \x01(\x0b\x32\x19.adavlg.v1.TargetSelector\x12\x30\n\x0b\x63onstraints\x18\x07 \x01(\x0b\x32\x1b.adavlg.v1.GraspConstraints\x12*\n\x0escene_points_m\x18\x08 \x01(\x0b\x32\x12.adavlg.v1.NdArray\x12\x16\n\ttable_z_m\x18\t \x01(\x01H\x00\x88\x01\x01\x12\'\n\tworkspace\x18\n \x01(\x0b\x32\x14.adavlg.v1.Workspace\x12\x34\n\x10reasoner_backend\x18\x0b \x01(\x0e\x32\x1a.adavlg.v1.ReasonerBackendB\x0c\n\n_table_z_m\"\x9c\x01\n\nTargetInfo\x12\x13\n\x0binstance_id\x18\x01 \x01(\x05\x12\x0e\n\x06object\x18\x02 \x01(\t\x12\x17\n\x0f\x66unctional_part\x18\x03 \x01(\t\x12\x13\n\x0bgrasp_types\x18\x04 \x03(\t\x12\'\n\x05steps\x18\x05 \x03(\x0b\x32\x18.adavlg.v1.ReasoningStep\x12\x12\n\nconfidence\x18\x06 \x01(\x01\"\xe3\x02\n\x11PlanGraspResponse\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12$\n\x06grasps\x18\x02 \x03(\x0b\x32\x14.adavlg.v1.HandGrasp\x12#\n\x07ranking\x18\x03 \x01(\x0e\x32\x12.adavlg.v1.Ranking\x12\"\n\x04mode\x18\x04 \x01(\x0e\x32\x14.adavlg.v1.GraspMode\x12\x10\n\x08scene_id\x18\x05 \x01(\t\x12%\n\x06target\x18\x06 \x01(\x0b\x32\x15.adavlg.v1.TargetInfo\x12\x1c\n\x14\x63\x61ndidates_generated\x18\x07 \x01(\x04\x12\x1b\n\x13\x63\x61ndidates_rejected\x18\x08 \x01(\x04\x12#\n\x07timings\x18\t \x01(\x0b\x32\x12.adavlg.v1.Timings\x12\x14\n\x0c\x65mpty_reason\x18\n \x01(\t\x12\x1c\n\x14scorer_model_version\x18\x0b \x01(\t\"t\n\x11TrackGraspRequest\x12,\n\x05start\x18\x01 \x01(\x0b\x32\x1b.adavlg.v1.PlanGraspRequestH\x00\x12&\n\x05\x66rame\x18\x02 \x01(\x0b\x32\x15.adavlg.v1.TrackFrameH\x00\x42\t\n\x07message\"~\n\x12TrackGraspResponse\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12*\n\x04plan\x18\x02 \x01(\x0b\x32\x1c.adavlg.v1.PlanGraspResponse\x12(\n\x06update\x18\x03 \x01(\x0b\x32\x18.adavlg.v1.TrackResponse\"=\n\x0eGetPlanRequest\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12\x17\n\x0finclude_request\x18\x02 \x01(\x08\"\xa9\x01\n\x0fGetPlanResponse\x12*\n\x04plan\x18\x01 \x01(\x0b\x32\x1c.adavlg.v1.PlanGraspResponse\x12,\n\x07request\x18\x02 \x01(\x0b\x32\x1b.adavlg.v1.PlanGraspRequest\x12\x0c\n\x04hand\x18\x03 \x01(\t\x12.\n\nplanned_at\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp*v\n\tGraspMode\x12\x1a\n\x16GRASP_MODE_UNSPECIFIED\x10\x00\x12\x18\n\x14GRASP_MODE_INTERFACE\x10\x01\x12\x18\n\x14GRASP_MODE_CLUTTERED\x10\x02\x12\x19\n\x15GRASP_MODE_FUNCTIONAL\x10\x03\x32\xe7\x01\n\x0cGraspService\x12\x46\n\tPlanGrasp\x12\x1b.adavlg.v1.PlanGraspRequest\x1a\x1c.adavlg.v1.PlanGraspResponse\x12M\n\nTrackGrasp\x12\x1c.adavlg.v1.TrackGraspRequest\x1a\x1d.adavlg.v1.TrackGraspResponse(\x01\x30\x01\x12@\n\x07GetPlan\x12\x19.adavlg.v1.GetPlanRequest\x1a\x1a.adavlg.v1.GetPlanResponseb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'adavlg.v1.grasp_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_GRASPMODE']._serialized_start=1557
-  _globals['_GRASPMODE']._serialized_end=1675
+  _globals['_GRASPMODE']._serialized_start=1587
+  _globals['_GRASPMODE']._serialized_end=1705
   _globals['_PLANGRASPREQUEST']._serialized_start=144
   _globals['_PLANGRASPREQUEST']._serialized_end=587
   _globals['_TARGETINFO']._serialized_start=590
   _globals['_TARGETINFO']._serialized_end=746
   _globals['_PLANGRASPRESPONSE']._serialized_start=749
-  _globals['_PLANGRASPRESPONSE']._serialized_end=1074
-  _globals['_TRACKGRASPREQUEST']._serialized_start=1076
-  _globals['_TRACKGRASPREQUEST']._serialized_end=1192
-  _globals['_TRACKGRASPRESPONSE']._serialized_start=1194
-  _globals['_TRACKGRASPRESPONSE']._serialized_end=1320
-  _globals['_GETPLANREQUEST']._serialized_start=1322
-  _globals['_GETPLANREQUEST']._serialized_end=1383
-  _globals['_GETPLANRESPONSE']._serialized_start=1386
-  _globals['_GETPLANRESPONSE']._serialized_end=1555
-  _globals['_GRASPSERVICE']._serialized_start=1678
-  _globals['_GRASPSERVICE']._serialized_end=1909
+  _globals['_PLANGRASPRESPONSE']._serialized_end=1104
+  _globals['_TRACKGRASPREQUEST']._serialized_start=1106
+  _globals['_TRACKGRASPREQUEST']._serialized_end=1222
+  _globals['_TRACKGRASPRESPONSE']._serialized_start=1224
+  _globals['_TRACKGRASPRESPONSE']._serialized_end=1350
+  _globals['_GETPLANREQUEST']._serialized_start=1352
+  _globals['_GETPLANREQUEST']._serialized_end=1413
+  _globals['_GETPLANRESPONSE']._serialized_start=1416
+  _globals['_GETPLANRESPONSE']._serialized_end=1585
+  _globals['_GRASPSERVICE']._serialized_start=1708
+  _globals['_GRASPSERVICE']._serialized_end=1939
 # @@protoc_insertion_point(module_scope)

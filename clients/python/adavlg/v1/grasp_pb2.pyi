@@ -67,7 +67,7 @@ class TargetInfo(_message.Message):
     def __init__(self, instance_id: _Optional[int] = ..., object: _Optional[str] = ..., functional_part: _Optional[str] = ..., grasp_types: _Optional[_Iterable[str]] = ..., steps: _Optional[_Iterable[_Union[_reasoner_pb2.ReasoningStep, _Mapping]]] = ..., confidence: _Optional[float] = ...) -> None: ...
 
 class PlanGraspResponse(_message.Message):
-    __slots__ = ("request_id", "grasps", "ranking", "mode", "scene_id", "target", "candidates_generated", "candidates_rejected", "timings", "empty_reason")
+    __slots__ = ("request_id", "grasps", "ranking", "mode", "scene_id", "target", "candidates_generated", "candidates_rejected", "timings", "empty_reason", "scorer_model_version")
     REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
     GRASPS_FIELD_NUMBER: _ClassVar[int]
     RANKING_FIELD_NUMBER: _ClassVar[int]
@@ -78,6 +78,7 @@ class PlanGraspResponse(_message.Message):
     CANDIDATES_REJECTED_FIELD_NUMBER: _ClassVar[int]
     TIMINGS_FIELD_NUMBER: _ClassVar[int]
     EMPTY_REASON_FIELD_NUMBER: _ClassVar[int]
+    SCORER_MODEL_VERSION_FIELD_NUMBER: _ClassVar[int]
     request_id: str
     grasps: _containers.RepeatedCompositeFieldContainer[_types_pb2.HandGrasp]
     ranking: _types_pb2.Ranking
@@ -88,7 +89,8 @@ class PlanGraspResponse(_message.Message):
     candidates_rejected: int
     timings: _types_pb2.Timings
     empty_reason: str
-    def __init__(self, request_id: _Optional[str] = ..., grasps: _Optional[_Iterable[_Union[_types_pb2.HandGrasp, _Mapping]]] = ..., ranking: _Optional[_Union[_types_pb2.Ranking, str]] = ..., mode: _Optional[_Union[GraspMode, str]] = ..., scene_id: _Optional[str] = ..., target: _Optional[_Union[TargetInfo, _Mapping]] = ..., candidates_generated: _Optional[int] = ..., candidates_rejected: _Optional[int] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ..., empty_reason: _Optional[str] = ...) -> None: ...
+    scorer_model_version: str
+    def __init__(self, request_id: _Optional[str] = ..., grasps: _Optional[_Iterable[_Union[_types_pb2.HandGrasp, _Mapping]]] = ..., ranking: _Optional[_Union[_types_pb2.Ranking, str]] = ..., mode: _Optional[_Union[GraspMode, str]] = ..., scene_id: _Optional[str] = ..., target: _Optional[_Union[TargetInfo, _Mapping]] = ..., candidates_generated: _Optional[int] = ..., candidates_rejected: _Optional[int] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ..., empty_reason: _Optional[str] = ..., scorer_model_version: _Optional[str] = ...) -> None: ...
 
 class TrackGraspRequest(_message.Message):
     __slots__ = ("start", "frame")
