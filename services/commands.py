@@ -24,7 +24,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_plans(args: argparse.Namespace) -> int:
-    """The gateway's kept plans: a table of the newest, or one plan's 3-D viewer page."""
+    """The gateway's kept plans: a table of the newest, one plan's 3-D viewer page, or one
+    plan replayed against the stack as it is now."""
     from adavlg.client import AdavlgError, GraspClient
     from services.runtime.config import gateway_http_url, service_addr
 
@@ -40,8 +41,12 @@ def cmd_plans(args: argparse.Namespace) -> int:
                           f"{k['size_bytes'] / 1e6:6.2f} MB")
                 return 0
             plan = client.get_plan(args.request_id)
-            out = Path(args.out or f"plan-{args.request_id}.html")
-            client.save_viewer(args.request_id, out, top=args.top)
+            if args.replay:
+                fresh = client.plan_request(client.get_plan_request(args.request_id))
+                print("\n".join(compare_plans(plan, fresh, args.top)))
+                plan = fresh  # the viewer below shows the new plan
+            out = Path(args.out or f"plan-{plan.request_id}.html")
+            client.save_viewer(plan.request_id, out, top=args.top)
     except (AdavlgError, ValueError) as exc:
         print(f"adavlg plans: {exc}", file=sys.stderr)
         return 1
@@ -50,6 +55,32 @@ def cmd_plans(args: argparse.Namespace) -> int:
     print(f"{plan.request_id}: {plan.hand}, {len(plan)} grasps, ranking {plan.ranking}, {best}")
     print(f"viewer: {out}")
     return 0
+
+
+def compare_plans(then: Any, now: Any, top: int = 5) -> list[str]:
+    """Lines comparing a kept plan with the same request planned again (``PlanResult``s):
+    the models, the best ``top`` grasps side by side, and how far the best one moved."""
+    import numpy as np
+
+    lines = [f"replayed {then.request_id} as {now.request_id} ({then.hand})",
+             f"  scorer model: {then.scorer_model_version or 'none'} -> "
+             f"{now.scorer_model_version or 'none'}; ranking {then.ranking} -> {now.ranking}",
+             f"  {'rank':<5} {'then':<28} {'now':<28}"]
+    for i in range(min(top, max(len(then), len(now)))):
+        cells = [f"{p.grasp_types[i]} {p.scores[i]:.2f}" if i < len(p) else "-"
+                 for p in (then, now)]
+        lines.append(f"  {i + 1:<5} {cells[0]:<28} {cells[1]:<28}")
+    if len(then) and len(now):
+        A, B = then.T_world_base[0], now.T_world_base[0]
+        cos = np.clip((np.trace(A[:3, :3].T @ B[:3, :3]) - 1) / 2, -1.0, 1.0)
+        moved_mm = float(np.linalg.norm(A[:3, 3] - B[:3, 3]) * 1000)
+        same = then.grasp_types[0] == now.grasp_types[0] and moved_mm < 1.0
+        lines.append(f"  best grasp: {'unchanged' if same else 'changed'} (moved "
+                     f"{moved_mm:.1f} mm, turned {np.degrees(np.arccos(cos)):.1f} deg)")
+    else:
+        lines.append(f"  grasps: {len(then)} then, {len(now)} now"
+                     + (f" ({now.empty_reason})" if not len(now) else ""))
+    return lines
 
 
 def cmd_hands(args: argparse.Namespace) -> int:
@@ -752,6 +783,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--limit", type=int, default=20, help="plans listed, newest first")
     p.add_argument("--out", default=None, help="viewer file (default plan-<request_id>.html)")
     p.add_argument("--top", type=int, default=5, help="grasps drawn, best first")
+    p.add_argument("--replay", action="store_true",
+                   help="plan the kept request again on the stack as it is now (a new model, "
+                        "new settings) and compare the grasps; the viewer shows the new plan")
     p.set_defaults(func=cmd_plans)
 
     p = sub.add_parser("hands", help="hand models: list, build lookup tables, add a hand")

@@ -124,6 +124,13 @@ def test_the_plans_command_lists_plans_and_writes_a_viewer(stack: Stack, tmp_pat
                             env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert viewed.returncode == 0, viewed.stderr
     assert "cli-kept-1: dh3" in viewed.stdout and "<canvas" in out.read_text()
+    replayed = subprocess.run([sys.executable, "-m", "services.cli", "plans", "cli-kept-1",
+                               "--replay", "--out", str(tmp_path / "r.html")],
+                              env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert replayed.returncode == 0, replayed.stderr
+    # The same request on the same stack: the same best grasp.
+    assert "replayed cli-kept-1 as" in replayed.stdout
+    assert "best grasp: unchanged" in replayed.stdout, replayed.stdout
     missing = subprocess.run([sys.executable, "-m", "services.cli", "plans", "never-planned"],
                              env=stack.env, cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert missing.returncode == 1 and "never-planned" in missing.stderr
