@@ -422,3 +422,29 @@ def test_inline_script_runs_on_an_empty_page(tmp_path: Path) -> None:
                        scene_instance_ids=None, target_ids=[], grasps=[], facts={"a": "b"})
     out = _run_in_node(tmp_path, page)
     assert out["firstFrames"] == 1 and out["all"]["n"] == 0
+
+
+# --- in a real browser, when one is installed (e.g. Debian's chromium) ---------------------
+_CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser",
+                                                "google-chrome")) if p), None)
+
+
+@pytest.mark.skipif(_CHROMIUM is None, reason="no headless browser installed")
+def test_a_real_browser_draws_the_scene_and_the_best_grasp(tmp_path: Path,
+                                                           scene: dict[str, Any]) -> None:
+    from PIL import Image
+
+    page = tmp_path / "plan.html"
+    page.write_text(_render(scene))
+    shot = tmp_path / "shot.png"
+    subprocess.run([_CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                    "--hide-scrollbars", "--window-size=1200,700", "--virtual-time-budget=3000",
+                    f"--screenshot={shot}", page.as_uri()],
+                   capture_output=True, timeout=120, check=True)
+    px = np.asarray(Image.open(shot).convert("RGB"), np.int32)[:, 340:]  # the canvas side
+    background = px[5, -5]
+    drawn = np.abs(px - background).sum(axis=2) > 60
+    assert drawn.mean() > 0.05  # the scene is painted, not a blank canvas
+    r, g, b = px[..., 0], px[..., 1], px[..., 2]
+    green = (g > 150) & (g > r + 60) & (g > b + 60)  # rank 1's colour (46, 204, 64), shaded
+    assert green.sum() > 200
