@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from adavlg.codecs import (
@@ -145,6 +147,15 @@ def perceived_snapshot(scene: perception_pb2.PerceiveResponse,
     colors = (from_ndarray(scene.colors, "perception.colors", dtypes=("uint8",), shape=(n, 3))
               if is_set(scene.colors) else None)
     return SceneSnapshot(points, colors, ids, tuple(int(t) for t in target_ids))
+
+
+def highlighted_instances(targets: list[int], grasps: Sequence[types_pb2.HandGrasp],
+                          ) -> list[int]:
+    """What a kept plan's viewer highlights, what the robot would pick: the requested object,
+    else the one the best grasp is on (else every instance planned on)."""
+    if len(targets) == 1 or not grasps:
+        return list(targets)
+    return [grasps[0].source.instance_id]
 
 
 def interface_snapshot(obj: types_pb2.ObjectGeometry,

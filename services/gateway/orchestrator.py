@@ -161,7 +161,8 @@ class GraspPlanner:
         response.timings.stage_ms["perception"] = perception_ms
         for name, ms in scene.timings.stage_ms.items():
             response.timings.stage_ms[f"perception.{name}"] = ms
-        return response, compose.perceived_snapshot(scene, targets)
+        return response, compose.perceived_snapshot(
+            scene, compose.highlighted_instances(targets, response.grasps))
 
     async def _base_policy(self, request: grasp_pb2.PlanGraspRequest,
                            interface: types_pb2.GraspInterface, scene_points_m: types_pb2.NdArray,

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from prometheus_client import REGISTRY
 
-from adavlg.v1 import grasp_pb2
+from adavlg.v1 import grasp_pb2, types_pb2
+from services.gateway.compose import highlighted_instances
 from services.gateway.history import PlanHistory, PlanRecord, SceneSnapshot
 from services.gateway.replay import PlanRecorder, history_from_env, render_viewer
 from services.runtime.config import ConfigError
@@ -230,3 +231,13 @@ def test_a_history_file_of_another_schema_is_refused(tmp_path: Path) -> None:
     db.close()
     with pytest.raises(sqlite3.DatabaseError, match="schema 99"):
         PlanHistory(path)
+
+
+def test_the_viewer_highlights_what_the_robot_would_pick() -> None:
+    best = types_pb2.HandGrasp(grasp_type="Power")
+    best.source.instance_id = 7
+    other = types_pb2.HandGrasp(grasp_type="Power")
+    other.source.instance_id = 3
+    assert highlighted_instances([3, 7, 9], [best, other]) == [7]  # no target: the best's
+    assert highlighted_instances([3], [best]) == [3]  # the requested object
+    assert highlighted_instances([3, 7], []) == [3, 7]  # nothing planned: all considered
