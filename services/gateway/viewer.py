@@ -326,7 +326,7 @@ _CSS = """
 html,body{margin:0;height:100%;overflow:hidden;background:#15171c;color:#dde1e7;
   font:13px/1.4 system-ui,-apple-system,"Segoe UI",sans-serif}
 body{display:flex}
-#panel{width:320px;flex:none;overflow-y:auto;padding:10px 14px;box-sizing:border-box;
+#panel{width:360px;flex:none;overflow-y:auto;padding:10px 14px;box-sizing:border-box;
   background:#1d2027;border-right:1px solid #2c313a}
 #panel h1{font-size:15px;margin:2px 0 10px;word-break:break-word}
 #panel h2{font-size:12px;text-transform:uppercase;letter-spacing:.06em;color:#8d96a5;
@@ -339,7 +339,7 @@ table{border-collapse:collapse;width:100%}
 td,th{padding:2px 4px;text-align:left;vertical-align:top}
 .legend td.num{text-align:right;font-variant-numeric:tabular-nums}
 .legend th{color:#8d96a5;font-weight:normal}
-.facts th{color:#8d96a5;font-weight:normal;white-space:pre;width:45%}
+.facts th{color:#8d96a5;font-weight:normal;white-space:pre;width:38%}
 .facts td{word-break:break-word}
 .sw{display:inline-block;width:10px;height:10px;border-radius:2px;margin-right:5px}
 .btns{display:flex;gap:6px;margin:4px 0 6px}

@@ -441,7 +441,7 @@ def test_a_real_browser_draws_the_scene_and_the_best_grasp(tmp_path: Path,
                     "--hide-scrollbars", "--window-size=1200,700", "--virtual-time-budget=3000",
                     f"--screenshot={shot}", page.as_uri()],
                    capture_output=True, timeout=120, check=True)
-    px = np.asarray(Image.open(shot).convert("RGB"), np.int32)[:, 340:]  # the canvas side
+    px = np.asarray(Image.open(shot).convert("RGB"), np.int32)[:, 380:]  # the canvas side
     background = px[5, -5]
     drawn = np.abs(px - background).sum(axis=2) > 60
     assert drawn.mean() > 0.05  # the scene is painted, not a blank canvas
