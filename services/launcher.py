@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -21,6 +22,7 @@ from services.runtime.config import (
     GRPC_SERVICE_NAMES,
     SERVICE_NAMES,
     RuntimeSettings,
+    bind_host,
     gateway_http_port,
     listen_port,
     metrics_port,
@@ -64,6 +66,30 @@ def wait_serving(child: Child, timeout_s: float) -> None:
                       f"see {child.log_path}")
 
 
+def service_ports(name: str) -> dict[str, int]:
+    """Every port a service listens on, by what it is for."""
+    ports = {"gRPC": listen_port(name)}
+    if name == "gateway":
+        ports["HTTP"] = gateway_http_port()
+    else:
+        ports["metrics"] = metrics_port(name)
+    return ports
+
+
+def ports_in_use(names: list[str], host: str) -> list[str]:
+    """"name kind port" for each port of ``names`` something already answers on: a stack left
+    running would otherwise look healthy to the health checks of the new one."""
+    probe_host = "127.0.0.1" if host in ("0.0.0.0", "") else host
+    taken = []
+    for name in names:
+        for kind, port in service_ports(name).items():
+            with socket.socket() as s:
+                s.settimeout(0.2)
+                if s.connect_ex((probe_host, port)) == 0:
+                    taken.append(f"{name} {kind} {port}")
+    return taken
+
+
 class Launcher:
     def __init__(self, names: list[str], log_dir: Path, start_timeout_s: float = 60.0) -> None:
         unknown = [n for n in names if n not in SERVICE_NAMES]
@@ -88,6 +114,11 @@ class Launcher:
         return child
 
     def start(self) -> None:
+        taken = ports_in_use(self.names, bind_host())
+        if taken:
+            raise LaunchError(f"port(s) already in use: {', '.join(taken)}; another stack is "
+                              "running (stop it, or give this one other ports: "
+                              "ADAVLG_<SERVICE>_ADDR / _METRICS_PORT / ADAVLG_GATEWAY_HTTP_PORT)")
         t0 = time.monotonic()
         for name in self.names:
             child = self.spawn(name)

@@ -70,9 +70,12 @@ def server_options() -> list[tuple[str, Any]]:
     age_s = env_float("ADAVLG_GRPC_MAX_CONNECTION_AGE_S", 0.0)
     if age_s < 0:
         raise ConfigError(f"ADAVLG_GRPC_MAX_CONNECTION_AGE_S={age_s:g} must be >= 0")
+    # gRPC binds with SO_REUSEPORT by default: a second stack would start "fine" on the same
+    # ports and the kernel would split calls between old and new processes.
+    options = [*GRPC_OPTIONS, ("grpc.so_reuseport", 0)]
     if not age_s:
-        return list(GRPC_OPTIONS)
-    return [*GRPC_OPTIONS, ("grpc.max_connection_age_ms", int(age_s * 1000)),
+        return options
+    return [*options, ("grpc.max_connection_age_ms", int(age_s * 1000)),
             ("grpc.max_connection_age_grace_ms", 30_000)]
 
 
@@ -88,9 +91,17 @@ def create_server(defn: ServiceDefinition, port: int, host: str | None = None,
     reflection.enable_server_reflection(
         [*names, health_pb2.DESCRIPTOR.services_by_name["Health"].full_name,
          reflection.SERVICE_NAME], server)
-    bound = server.add_insecure_port(f"{host or bind_host()}:{port}")
+    address = f"{host or bind_host()}:{port}"
+    try:
+        bound = server.add_insecure_port(address)
+    except RuntimeError as exc:  # what grpc raises when the port is taken
+        bound = 0
+        why = str(exc).split(";")[0]
+    else:
+        why = ""
     if bound == 0:
-        raise OSError(f"{defn.name}: cannot bind {host or bind_host()}:{port}")
+        raise OSError(f"{defn.name}: cannot bind {address} (in use by another process? "
+                      f"{why or 'bind failed'})")
     return server, health_servicer, bound
 
 

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 
 import httpx
 
 from services.runtime.config import BACKEND_NAMES
-from tests.helpers import listening, port_of, spawn, stack_env, wait_until
+from tests.conftest import Stack
+from tests.helpers import ROOT, listening, port_of, spawn, stack_env, wait_until
 
 
 def test_readyz_names_a_killed_backend(tmp_path) -> None:
@@ -73,3 +76,25 @@ def test_sigterm_leaves_no_process_or_port(tmp_path) -> None:
 
     assert wait_until(lambda: all(gone(p) for p in pids), 15)
     assert not any(listening(port_of(env, n)) for n in ("reasoner", "scorer"))
+
+
+def test_a_second_stack_on_the_same_ports_refuses_to_start(stack: Stack, tmp_path) -> None:
+    # It used to print "mapper SERVING" (the health check reached the running stack's mapper)
+    # and then die; and gRPC's SO_REUSEPORT let a service bind beside the running one, the
+    # kernel splitting calls between the two.
+    second = subprocess.run(
+        [sys.executable, "-m", "services.cli", "up", "--only", "mapper", "--timeout", "60"],
+        env={**stack.env, "ADAVLG_LOG_DIR": str(tmp_path)}, cwd=ROOT, capture_output=True,
+        text=True, timeout=120)
+    assert second.returncode == 1
+    mapper_port = port_of(stack.env, "mapper")
+    assert f"port(s) already in use: mapper gRPC {mapper_port}" in second.stderr
+    assert "SERVING" not in second.stdout
+
+
+def test_a_service_never_binds_a_port_already_taken(stack: Stack, tmp_path) -> None:
+    mapper = subprocess.run([sys.executable, "-m", "services.mapper"],
+                            env={**stack.env, "ADAVLG_MAPPER_METRICS_PORT": "0"}, cwd=ROOT,
+                            capture_output=True, text=True, timeout=120)
+    assert mapper.returncode != 0
+    assert f"cannot bind 127.0.0.1:{port_of(stack.env, 'mapper')}" in mapper.stderr + mapper.stdout

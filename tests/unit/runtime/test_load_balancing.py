@@ -1,5 +1,5 @@
-"""The gateway spreads its backend calls over every replica a target resolves to, and servers
-can bound their connections' age so clients re-resolve."""
+"""The gateway spreads its backend calls over every replica a target resolves to; servers can
+bound their connections' age so clients re-resolve, and never share a port with another."""
 
 from __future__ import annotations
 
@@ -9,9 +9,10 @@ import grpc
 import pytest
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 
+from adavlg.v1 import mapper_pb2_grpc as pb_grpc
 from services.gateway.backends import Backends
 from services.runtime.config import BACKEND_NAMES, ConfigError
-from services.runtime.server import server_options
+from services.runtime.server import ServiceDefinition, create_server, server_options
 
 
 class _CountingHealth(health_pb2_grpc.HealthServicer):
@@ -63,3 +64,22 @@ def test_connection_age_is_off_by_default_and_set_from_the_environment(
     monkeypatch.setenv("ADAVLG_GRPC_MAX_CONNECTION_AGE_S", "-1")
     with pytest.raises(ConfigError, match="ADAVLG_GRPC_MAX_CONNECTION_AGE_S"):
         server_options()
+
+
+def test_a_second_server_on_a_taken_port_fails_instead_of_sharing_it() -> None:
+    # gRPC's default SO_REUSEPORT let a second stack bind the same ports silently, the kernel
+    # then splitting calls between the old processes and the new ones.
+    async def go() -> None:
+        first, _, port = create_server(ServiceDefinition(
+            "mapper", pb_grpc.MapperServiceServicer(), pb_grpc.add_MapperServiceServicer_to_server),
+            0, host="127.0.0.1")
+        await first.start()
+        try:
+            with pytest.raises(OSError, match=f"mapper: cannot bind 127.0.0.1:{port}"):
+                create_server(ServiceDefinition(
+                    "mapper", pb_grpc.MapperServiceServicer(),
+                    pb_grpc.add_MapperServiceServicer_to_server), port, host="127.0.0.1")
+        finally:
+            await first.stop(None)
+
+    asyncio.run(go())
