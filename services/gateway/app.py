@@ -20,7 +20,6 @@ from fastapi.responses import HTMLResponse, JSONResponse, Response
 from grpc_health.v1 import health
 from prometheus_client import make_asgi_app
 from pydantic import ValidationError
-from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Receive, Scope, Send
 
 from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, mapper_pb2
@@ -235,16 +234,7 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
                                               'type="text/html"'})
 
     async def kept_plan(request: Request, request_id: str) -> PlanRecord:
-        recorder: PlanRecorder = request.app.state.recorder
-        if recorder.history is None:
-            raise StarletteHTTPException(404, "the plan history is off (ADAVLG_GATEWAY_HISTORY "
-                                              "is empty)")
-        record = await recorder.get(request_id)
-        if record is None:
-            raise StarletteHTTPException(
-                404, f"no plan {request_id!r} in the history (it keeps the newest "
-                     f"{recorder.history.keep}; see GET /v1/grasps)")
-        return record
+        return await request.app.state.recorder.require(request_id)
 
     @app.get("/v1/grasps", tags=["grasps"])
     async def recent_plans(request: Request,

@@ -10,7 +10,7 @@ import grpc
 from adavlg.v1 import grasp_pb2 as pb
 from adavlg.v1 import grasp_pb2_grpc as pb_grpc
 from services.gateway.replay import PlanRecorder
-from services.runtime.errors import InvalidArgumentError, NotFoundError, UnimplementedError
+from services.runtime.errors import InvalidArgumentError, UnimplementedError
 
 
 class GraspServicer(pb_grpc.GraspServiceServicer):
@@ -26,12 +26,7 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
         if not request.request_id:
             raise InvalidArgumentError.single("request_id", "required: the request id the "
                                                             "plan was answered under")
-        if self.recorder.history is None:
-            raise NotFoundError("the plan history is off (ADAVLG_GATEWAY_HISTORY is empty)")
-        record = await self.recorder.get(request.request_id)
-        if record is None:
-            raise NotFoundError(f"no plan {request.request_id!r} in the history (it keeps the "
-                                f"newest {self.recorder.history.keep})")
+        record = await self.recorder.require(request.request_id)
         answer = pb.GetPlanResponse(plan=pb.PlanGraspResponse.FromString(record.response_pb),
                                     hand=record.hand)
         answer.planned_at.FromNanoseconds(int(record.created_unix_s * 1e9))

@@ -25,6 +25,7 @@ from services.gateway.orchestrator import GraspPlanner
 from services.gateway.schemas import PlanGraspOut
 from services.gateway.viewer import ViewerGrasp, viewer_html
 from services.runtime.config import ConfigError, env_int, env_str
+from services.runtime.errors import NotFoundError
 from services.runtime.logs import get_logger
 from services.runtime.metrics import PLAN_WRITE_LATENCY, PLANS_KEPT
 
@@ -100,6 +101,16 @@ class PlanRecorder:
         if pending is not None:
             await asyncio.gather(pending, return_exceptions=True)
         return await asyncio.to_thread(self.history.get, request_id)
+
+    async def require(self, request_id: str) -> PlanRecord:
+        """The kept plan, or NotFoundError saying why there is none (HTTP 404)."""
+        if self.history is None:
+            raise NotFoundError("the plan history is off (ADAVLG_GATEWAY_HISTORY is empty)")
+        record = await self.get(request_id)
+        if record is None:
+            raise NotFoundError(f"no plan {request_id!r} in the history (it keeps the newest "
+                                f"{self.history.keep}; see GET /v1/grasps)")
+        return record
 
     async def recent(self, limit: int) -> list[PlanSummary]:
         if self.history is None:
