@@ -7,6 +7,7 @@ import json
 import math
 import os
 import platform
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -45,9 +46,11 @@ def cmd_plans(args: argparse.Namespace) -> int:
                 fresh = client.plan_request(client.get_plan_request(args.request_id))
                 print("\n".join(compare_plans(plan, fresh, args.top)))
                 plan = fresh  # the viewer below shows the new plan
-            out = Path(args.out or f"plan-{plan.request_id}.html")
+            # The id is the client's: never a path of its own.
+            out = Path(args.out or f"plan-{re.sub(r'[^A-Za-z0-9._-]', '_', plan.request_id)}"
+                                   ".html")
             client.save_viewer(plan.request_id, out, top=args.top)
-    except (AdavlgError, ValueError) as exc:
+    except (AdavlgError, ValueError, OSError) as exc:
         print(f"adavlg plans: {exc}", file=sys.stderr)
         return 1
     best = (f"best {plan.grasp_types[0]} score {plan.scores[0]:.2f}" if len(plan)

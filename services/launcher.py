@@ -79,14 +79,15 @@ def service_ports(name: str) -> dict[str, int]:
 def ports_in_use(names: list[str], host: str) -> list[str]:
     """"name kind port" for each port of ``names`` something already answers on: a stack left
     running would otherwise look healthy to the health checks of the new one."""
-    probe_host = "127.0.0.1" if host in ("0.0.0.0", "") else host
+    probe_host = {"0.0.0.0": "127.0.0.1", "": "127.0.0.1", "::": "::1"}.get(host, host)
     taken = []
     for name in names:
         for kind, port in service_ports(name).items():
-            with socket.socket() as s:
-                s.settimeout(0.2)
-                if s.connect_ex((probe_host, port)) == 0:
-                    taken.append(f"{name} {kind} {port}")
+            try:
+                socket.create_connection((probe_host, port), timeout=0.2).close()
+            except OSError:  # refused, unreachable or unresolvable: nothing answers there
+                continue
+            taken.append(f"{name} {kind} {port}")
     return taken
 
 

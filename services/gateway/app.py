@@ -22,6 +22,7 @@ from prometheus_client import make_asgi_app
 from pydantic import ValidationError
 from starlette.types import Receive, Scope, Send
 
+from adavlg.codecs import plan_id_from_path, plan_path
 from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, mapper_pb2
 from services.gateway import schemas
 from services.gateway.backends import Backends
@@ -228,42 +229,33 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         if request.app.state.recorder.history is None:
             return plan
         # Where the kept plan and its viewer are (RFC 8288 links).
-        base = f"/v1/grasps/{quote(response.request_id, safe='')}"
+        base = plan_path(response.request_id)
         return JSONResponse(plan.model_dump(mode="json"), headers={
             "content-location": base, "link": f'<{base}/viewer>; rel="alternate"; '
                                               'type="text/html"'})
 
-    async def kept_plan(request: Request, request_id: str) -> PlanRecord:
-        return await request.app.state.recorder.require(request_id)
+    async def kept(request: Request, top: int = 5) -> Response:
+        """A kept plan, its request or its viewer. The id and the view are read from the raw
+        path: an id may hold "/" (sent as %2F), which the decoded path cannot tell from a
+        "/viewer" suffix, so every /v1/grasps/... route comes here."""
+        raw = request.scope.get("raw_path") or request.url.path.encode()
+        request_id, view = plan_id_from_path(raw.decode("latin-1"))
+        record = await request.app.state.recorder.require(request_id)
+        if view == "viewer":
+            return await viewer_page(request, record, top)
+        if view == "request":
+            name = re.sub(r"[^A-Za-z0-9._-]", "_", record.request_id)  # the id is the client's
+            return Response(record.request_pb, media_type="application/x-protobuf", headers={
+                "content-disposition": f'attachment; filename="plan-{name}.binpb"'})
+        headers = {"x-adavlg-hand": quote(record.hand, safe="")}  # a header is Latin-1 only
+        if "application/x-protobuf" in request.headers.get("accept", ""):
+            return Response(record.response_pb, media_type="application/x-protobuf",
+                            headers=headers)
+        plan = schemas.PlanGraspOut.from_proto(
+            grasp_pb2.PlanGraspResponse.FromString(record.response_pb))
+        return JSONResponse(plan.model_dump(mode="json"), headers=headers)
 
-    @app.get("/v1/grasps", tags=["grasps"])
-    async def recent_plans(request: Request,
-                           limit: Annotated[int, Query(ge=1, le=1000)] = 20,
-                           ) -> list[schemas.PlanSummaryOut]:
-        """The newest kept plans first (empty when the history is off)."""
-        kept = await request.app.state.recorder.recent(limit)
-        return [schemas.PlanSummaryOut.from_summary(k) for k in kept]
-
-    @app.get("/v1/grasps/{request_id:path}/request", tags=["grasps"],
-             response_class=Response, responses={
-                 200: {"content": {"application/x-protobuf": {}},
-                       "description": "adavlg.v1.PlanGraspRequest, binary protobuf"},
-                 404: PROBLEM_RESPONSES[404]})
-    async def get_plan_request(request_id: str, request: Request) -> Response:
-        """The request of a kept plan as the gateway received it (binary
-        ``adavlg.v1.PlanGraspRequest``), to replay or debug it."""
-        record = await kept_plan(request, request_id)
-        name = re.sub(r"[^A-Za-z0-9._-]", "_", record.request_id)  # the id is the client's
-        return Response(record.request_pb, media_type="application/x-protobuf", headers={
-            "content-disposition": f'attachment; filename="plan-{name}.binpb"'})
-
-    @app.get("/v1/grasps/{request_id:path}/viewer", tags=["grasps"], response_class=HTMLResponse,
-             responses={404: PROBLEM_RESPONSES[404]})
-    async def view_plan(request_id: str, request: Request,
-                        top: Annotated[int, Query(ge=1, le=64)] = 5) -> HTMLResponse:
-        """A self-contained 3-D page of a kept plan: the scene cloud, the target, and the best
-        ``top`` grasps with the hand drawn at its pose (works offline, from disk too)."""
-        record = await kept_plan(request, request_id)
+    async def viewer_page(request: Request, record: PlanRecord, top: int) -> HTMLResponse:
         model, note = None, ""
         try:
             hand = await request.app.state.backends.mapper.GetHand(
@@ -280,22 +272,43 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         page = await asyncio.to_thread(render_viewer, record, model, top, note)
         return HTMLResponse(page)
 
-    # Request ids are the client's and may hold "/": the path converter takes them whole, and
-    # the plain route comes after the suffixed ones so ".../viewer" is not read as an id.
+    @app.get("/v1/grasps", tags=["grasps"])
+    async def recent_plans(request: Request,
+                           limit: Annotated[int, Query(ge=1, le=1000)] = 20,
+                           ) -> list[schemas.PlanSummaryOut]:
+        """The newest kept plans first (empty when the history is off)."""
+        kept_plans = await request.app.state.recorder.recent(limit)
+        return [schemas.PlanSummaryOut.from_summary(k) for k in kept_plans]
+
+    # The suffixed routes come first, so a literal ".../viewer" is not read as an id; which
+    # resource is served is decided by `kept` from the raw path all the same.
+    @app.get("/v1/grasps/{request_id:path}/request", tags=["grasps"],
+             response_class=Response, responses={
+                 200: {"content": {"application/x-protobuf": {}},
+                       "description": "adavlg.v1.PlanGraspRequest, binary protobuf"},
+                 404: PROBLEM_RESPONSES[404]})
+    async def get_plan_request(request_id: str, request: Request) -> Response:
+        """The request of a kept plan as the gateway received it (binary
+        ``adavlg.v1.PlanGraspRequest``), to replay or debug it. Percent-encode the id whole
+        ("/" as %2F, "." as %2E)."""
+        return await kept(request)
+
+    @app.get("/v1/grasps/{request_id:path}/viewer", tags=["grasps"], response_class=HTMLResponse,
+             responses={404: PROBLEM_RESPONSES[404]})
+    async def view_plan(request_id: str, request: Request,
+                        top: Annotated[int, Query(ge=1, le=64)] = 5) -> Response:
+        """A self-contained 3-D page of a kept plan: the scene cloud, the target, and the best
+        ``top`` grasps with the hand drawn at its pose (works offline, from disk too)."""
+        return await kept(request, top)
+
     @app.get("/v1/grasps/{request_id:path}", tags=["grasps"], response_model=schemas.PlanGraspOut,
              responses={200: {"content": {"application/x-protobuf": {}}, "description": (
                  "JSON as POST /v1/grasps answers, or with Accept: application/x-protobuf "
                  "the binary adavlg.v1.PlanGraspResponse")}, 404: PROBLEM_RESPONSES[404]})
     async def get_plan(request_id: str, request: Request) -> Response:
-        """A kept plan, exactly as it was answered (the hand in header ``x-adavlg-hand``)."""
-        record = await kept_plan(request, request_id)
-        headers = {"x-adavlg-hand": record.hand}
-        if "application/x-protobuf" in request.headers.get("accept", ""):
-            return Response(record.response_pb, media_type="application/x-protobuf",
-                            headers=headers)
-        plan = schemas.PlanGraspOut.from_proto(
-            grasp_pb2.PlanGraspResponse.FromString(record.response_pb))
-        return JSONResponse(plan.model_dump(mode="json"), headers=headers)
+        """A kept plan, exactly as it was answered (the hand, percent-encoded, in header
+        ``x-adavlg-hand``)."""
+        return await kept(request)
 
     default_openapi = app.openapi
 

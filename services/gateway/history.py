@@ -125,16 +125,28 @@ class PlanHistory:
         # WAL + NORMAL: no fsync per plan; a power cut may lose the newest plans, never
         # corrupt the file (blob sizes are checked on read).
         self._db.execute("PRAGMA synchronous=NORMAL")
-        version = self._db.execute("PRAGMA user_version").fetchone()[0]
-        tables = self._db.execute("SELECT count(*) FROM sqlite_master WHERE name = 'plans'")
-        if tables.fetchone()[0] and version != SCHEMA_VERSION:
-            self._db.close()
-            raise sqlite3.DatabaseError(f"{self.path}: plan history schema {version}, this "
-                                        f"gateway reads {SCHEMA_VERSION}; move the file away "
-                                        "to start afresh")
-        self._db.executescript(SCHEMA)
-        self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+        self._create_schema()
         self._remove_orphans()
+
+    def _create_schema(self) -> None:
+        """Check the file's schema version and create the table, in one transaction: a second
+        gateway opening the same new file waits for it instead of seeing half a schema."""
+        self._db.execute("BEGIN IMMEDIATE")
+        try:
+            version = self._db.execute("PRAGMA user_version").fetchone()[0]
+            tables = self._db.execute("SELECT count(*) FROM sqlite_master WHERE name = 'plans'")
+            if tables.fetchone()[0] and version != SCHEMA_VERSION:
+                raise sqlite3.DatabaseError(
+                    f"{self.path}: plan history schema {version}, this gateway reads "
+                    f"{SCHEMA_VERSION}; move the file away to start afresh")
+            for statement in filter(str.strip, SCHEMA.split(";")):
+                self._db.execute(statement)
+            self._db.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            self._db.execute("COMMIT")
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            self._db.close()
+            raise
 
     def close(self) -> None:
         with self._lock:

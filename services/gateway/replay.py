@@ -11,7 +11,9 @@ from __future__ import annotations
 import asyncio
 import hashlib
 import sqlite3
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -34,6 +36,8 @@ if TYPE_CHECKING:
 
 _log = get_logger("adavlg.gateway.history")
 DEFAULT_HISTORY_PATH = ".adavlg/gateway/plans.sqlite3"
+# Writes queued at most; beyond, a plan is answered but not kept (counted as dropped).
+MAX_PENDING_WRITES = 8
 # Hands the viewer draws, by source hash: a hand re-registered under its name is rebuilt.
 _HAND_CACHE_SIZE = 16
 
@@ -57,10 +61,15 @@ def history_from_env() -> PlanHistory | None:
 class PlanRecorder:
     """Plans through the planner and keeps every answered plan in the history (when on)."""
 
-    def __init__(self, planner: GraspPlanner, history: PlanHistory | None) -> None:
+    def __init__(self, planner: GraspPlanner, history: PlanHistory | None,
+                 max_pending: int = MAX_PENDING_WRITES) -> None:
         self.planner = planner
         self.history = history
-        self._pending: dict[str, asyncio.Task[None]] = {}
+        self.max_pending = max_pending
+        # One writer thread: writes queue behind each other, never behind reads or viewers.
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plan-history")
+        self._pending: dict[str, asyncio.Future[None]] = {}
+        self._in_flight: set[asyncio.Future[None]] = set()
 
     async def plan(self, request: grasp_pb2.PlanGraspRequest) -> grasp_pb2.PlanGraspResponse:
         response, scene = await self.planner.plan_with_scene(request)
@@ -80,11 +89,20 @@ class PlanRecorder:
                     n_grasps=len(response.grasps), request_pb=request.SerializeToString(),
                     response_pb=response.SerializeToString(), scene_npz=scene.to_npz()))
 
-        task = asyncio.ensure_future(asyncio.to_thread(write))
+        if len(self._in_flight) >= self.max_pending:
+            # Each queued write holds its request (up to the body limit) in memory: under a
+            # burst, answering matters more than keeping.
+            PLANS_KEPT.labels(result="dropped").inc()
+            _log.warning("plan not kept: the history writer is behind", request_id=request_id,
+                         pending=len(self._in_flight))
+            return
+        task = asyncio.get_running_loop().run_in_executor(self._writer, write)
         self._pending[request_id] = task
+        self._in_flight.add(task)
         task.add_done_callback(lambda t: self._written(request_id, t))
 
-    def _written(self, request_id: str, task: asyncio.Task[None]) -> None:
+    def _written(self, request_id: str, task: asyncio.Future[None]) -> None:
+        self._in_flight.discard(task)
         if self._pending.get(request_id) is task:
             del self._pending[request_id]
         if not task.cancelled() and task.exception() is not None:
@@ -99,7 +117,9 @@ class PlanRecorder:
             return None
         pending = self._pending.get(request_id)
         if pending is not None:
-            await asyncio.gather(pending, return_exceptions=True)
+            # wait(), not gather(): a reader that gives up (deadline, shutdown) must not
+            # cancel the write it waits for.
+            await asyncio.wait({pending})
         return await asyncio.to_thread(self.history.get, request_id)
 
     async def require(self, request_id: str) -> PlanRecord:
@@ -119,21 +139,29 @@ class PlanRecorder:
 
     async def close(self) -> None:
         """Finish the writes in flight, then close the store."""
-        if self._pending:
-            await asyncio.gather(*self._pending.values(), return_exceptions=True)
+        if self._in_flight:
+            await asyncio.wait(set(self._in_flight))
+        # The writer thread itself, should a write have been cancelled from the loop's side.
+        await asyncio.to_thread(self._writer.shutdown, wait=True)
         if self.history is not None:
             self.history.close()
 
 
 class HandModels:
     """Hand models built from the mapper's URDF + spec text (only the viewer needs one, so
-    torch and the kinematics load on first use, not at gateway start)."""
+    torch and the kinematics load on first use, not at gateway start). Thread-safe: viewers
+    render in worker threads, and a model is built once."""
 
     def __init__(self) -> None:
         self._models: dict[str, HandModel] = {}
+        self._lock = threading.Lock()
 
     def get(self, urdf_text: str, spec_text: str) -> HandModel:
         key = hashlib.sha256(f"{urdf_text}\0{spec_text}".encode()).hexdigest()
+        with self._lock:
+            return self._get(key, urdf_text, spec_text)
+
+    def _get(self, key: str, urdf_text: str, spec_text: str) -> HandModel:
         model = self._models.get(key)
         if model is None:
             from services.hands.model import model_from_text

@@ -10,12 +10,11 @@ import base64
 import binascii
 from datetime import UTC, datetime
 from typing import Annotated, Literal
-from urllib.parse import quote
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from adavlg.codecs import InvalidArgumentError, pose_to_matrix, to_ndarray, vec3
+from adavlg.codecs import InvalidArgumentError, plan_path, pose_to_matrix, to_ndarray, vec3
 from adavlg.v1 import grasp_pb2, mapper_pb2, types_pb2
 from services.gateway.history import PlanSummary
 
@@ -339,7 +338,7 @@ class PlanSummaryOut(BaseModel):
 
     @classmethod
     def from_summary(cls, s: PlanSummary) -> PlanSummaryOut:
-        base = f"/v1/grasps/{quote(s.request_id, safe='')}"
+        base = plan_path(s.request_id)
         return cls(request_id=s.request_id,
                    planned_at=datetime.fromtimestamp(s.created_unix_s, UTC).isoformat(),
                    hand=s.hand, mode=s.mode, grasps=s.n_grasps, size_bytes=s.size_bytes,

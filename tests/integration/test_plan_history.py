@@ -8,7 +8,6 @@ import subprocess
 import sys
 import uuid
 from pathlib import Path
-from urllib.parse import quote
 
 import grpc
 import httpx
@@ -16,6 +15,7 @@ import numpy as np
 import pytest
 
 from adavlg.client import AdavlgError, GraspClient
+from adavlg.codecs import plan_path
 from adavlg.rich_status import field_violations
 from adavlg.v1 import grasp_pb2, grasp_pb2_grpc
 from services.gateway.schemas import PlanGraspIn
@@ -138,12 +138,17 @@ def test_the_plans_command_lists_plans_and_writes_a_viewer(stack: Stack, tmp_pat
 
 
 def test_any_request_id_is_kept_and_named_safely(stack: Stack) -> None:
-    rid = 'odd "id"/with spaces;x'
-    httpx.post(f"{stack.http_url}/v1/grasps", json=_body("parallel"), timeout=60,
-               headers={"x-request-id": rid})
-    path = quote(rid, safe="")
-    kept = httpx.get(f"{stack.http_url}/v1/grasps/{path}", timeout=10)
-    assert kept.status_code == 200 and kept.json()["request_id"] == rid
-    got = httpx.get(f"{stack.http_url}/v1/grasps/{path}/request", timeout=10)
+    ids = ['odd "id"/with spaces;x', "cam/viewer", "..", "x/request"]
+    for rid in ids:
+        assert httpx.post(f"{stack.http_url}/v1/grasps", json=_body("parallel"), timeout=60,
+                          headers={"x-request-id": rid}).status_code == 200
+    for rid in ids:
+        kept = httpx.get(f"{stack.http_url}{plan_path(rid)}", timeout=10)
+        assert kept.status_code == 200 and kept.json()["request_id"] == rid
+        got = httpx.get(f"{stack.http_url}{plan_path(rid)}/request", timeout=10)
+        assert grasp_pb2.PlanGraspRequest.FromString(got.content).hand == "parallel"
+    # "cam/viewer" is a plan of its own, not the viewer of a plan "cam".
+    assert httpx.get(f"{stack.http_url}{plan_path('cam')}", timeout=10).status_code == 404
+    got = httpx.get(f"{stack.http_url}{plan_path(ids[0])}/request", timeout=10)
     assert got.headers["content-disposition"] == (
         'attachment; filename="plan-odd__id__with_spaces_x.binpb"')

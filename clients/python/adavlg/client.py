@@ -22,6 +22,7 @@ from grpc_health.v1 import health_pb2, health_pb2_grpc
 from adavlg.codecs import (
     InvalidArgumentError,
     matrix_to_pose,
+    plan_path,
     poses_to_matrices,
     to_ndarray,
     vec3,
@@ -563,7 +564,7 @@ class GraspClient:
     def save_viewer(self, request_id: str, path: str | Path, top: int = 5) -> Path:
         """Write the gateway's self-contained 3-D page of a kept plan (scene, target, the best
         ``top`` grasps with the hand drawn) to ``path``; open it in any browser, offline."""
-        resp = self._request("GET", f"/v1/grasps/{quote(_plan_id(request_id), safe='')}/viewer",
+        resp = self._request("GET", f"{plan_path(_plan_id(request_id))}/viewer",
                              params={"top": _int_in(top, "top", 1, 64)})
         _raise_for_problem(resp)
         path = Path(path)

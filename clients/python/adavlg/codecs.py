@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from urllib.parse import quote, unquote
 
 import numpy as np
 
@@ -205,3 +206,20 @@ def vec3(v: Sequence[float] | np.ndarray) -> pb.Vec3:
 
 def vec3_to_array(v: pb.Vec3) -> np.ndarray:
     return np.array([v.x, v.y, v.z], dtype=np.float64)
+
+
+# --- URLs ---------------------------------------------------------------------------------------
+def plan_path(request_id: str) -> str:
+    """``/v1/grasps/<request id>``, the id percent-encoded whole: "/" as %2F so it is not read
+    as a path step, and "." as %2E so "." and ".." survive URL normalisation."""
+    return "/v1/grasps/" + quote(request_id, safe="").replace(".", "%2E")
+
+
+def plan_id_from_path(raw_path: str) -> tuple[str, str]:
+    """(request id, view) of a raw (still percent-encoded) ``/v1/grasps/<id>[/viewer|/request]``
+    path; view "" is the plan itself. Only a literal "/" ends the id, never an encoded one."""
+    rest = raw_path.split("?", 1)[0].removeprefix("/v1/grasps/")
+    head, _, last = rest.rpartition("/")
+    if head and last in ("viewer", "request"):
+        return unquote(head), last
+    return unquote(rest), ""

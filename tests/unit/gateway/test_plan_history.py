@@ -241,3 +241,51 @@ def test_the_viewer_highlights_what_the_robot_would_pick() -> None:
     assert highlighted_instances([3, 7, 9], [best, other]) == [7]  # no target: the best's
     assert highlighted_instances([3], [best]) == [3]  # the requested object
     assert highlighted_instances([3, 7], []) == [3, 7]  # nothing planned: all considered
+
+
+class _SlowHistory(PlanHistory):
+    """Writes wait for ``release``: a plan whose write is still in flight."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path)
+        self.release = threading.Event()
+
+    def put(self, record: PlanRecord) -> None:
+        self.release.wait(10)
+        super().put(record)
+
+
+def test_a_reader_that_gives_up_does_not_cancel_the_write(tmp_path: Path) -> None:
+    history = _SlowHistory(tmp_path / "h.sqlite3")
+    recorder = PlanRecorder(_Planner(), history)  # type: ignore[arg-type]
+
+    async def go() -> PlanRecord | None:
+        await recorder.plan(grasp_pb2.PlanGraspRequest(hand="dh3"))
+        impatient = asyncio.ensure_future(recorder.get("dh3-id"))
+        await asyncio.sleep(0.05)
+        impatient.cancel()  # a GetPlan deadline, or the server stopping
+        await asyncio.gather(impatient, return_exceptions=True)
+        history.release.set()
+        record = await recorder.get("dh3-id")  # still waits for the write, then finds it
+        await recorder.close()
+        return record
+
+    assert asyncio.run(go()) is not None
+
+
+def test_a_writer_that_falls_behind_drops_plans_instead_of_hoarding_them(
+        tmp_path: Path) -> None:
+    history = _SlowHistory(tmp_path / "h.sqlite3")
+    recorder = PlanRecorder(_Planner(), history, max_pending=1)  # type: ignore[arg-type]
+    dropped = _kept("dropped")
+
+    async def go() -> None:
+        await recorder.plan(grasp_pb2.PlanGraspRequest(hand="dh3"))
+        response = await recorder.plan(grasp_pb2.PlanGraspRequest(hand="allegro"))
+        assert response.grasps  # answered all the same
+        history.release.set()
+        await recorder.close()
+
+    asyncio.run(go())
+    assert _kept("dropped") == dropped + 1
+    assert [s.request_id for s in PlanHistory(tmp_path / "h.sqlite3").recent(5)] == ["dh3-id"]

@@ -4,6 +4,7 @@ bound their connections' age so clients re-resolve, and never share a port with 
 from __future__ import annotations
 
 import asyncio
+import socket
 
 import grpc
 import pytest
@@ -11,6 +12,7 @@ from grpc_health.v1 import health_pb2, health_pb2_grpc
 
 from adavlg.v1 import mapper_pb2_grpc as pb_grpc
 from services.gateway.backends import Backends
+from services.launcher import ports_in_use
 from services.runtime.config import BACKEND_NAMES, ConfigError
 from services.runtime.server import ServiceDefinition, create_server, server_options
 
@@ -83,3 +85,18 @@ def test_a_second_server_on_a_taken_port_fails_instead_of_sharing_it() -> None:
             await first.stop(None)
 
     asyncio.run(go())
+
+
+@pytest.mark.parametrize("host", ["127.0.0.1", "0.0.0.0", "::", "::1", "localhost"])
+def test_the_launcher_finds_a_taken_port_on_any_bind_host(
+        host: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        port = listener.getsockname()[1]
+        monkeypatch.setenv("ADAVLG_MAPPER_PORT", str(port))
+        monkeypatch.setenv("ADAVLG_MAPPER_METRICS_PORT", str(port))
+        taken = ports_in_use(["mapper"], host)  # never a traceback, IPv6 hosts too
+    both = [f"mapper gRPC {port}", f"mapper metrics {port}"]
+    # The listener is IPv4: an IPv6 bind host may or may not reach it.
+    assert taken == both or (host in ("::", "::1") and taken == [])
