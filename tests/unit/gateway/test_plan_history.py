@@ -6,17 +6,23 @@ import asyncio
 import os
 import sqlite3
 import threading
+import time
 from pathlib import Path
+from urllib.parse import unquote
 
 import numpy as np
 import pytest
+from fastapi.testclient import TestClient
 from prometheus_client import REGISTRY
 
 from adavlg.v1 import grasp_pb2, types_pb2
+from services.gateway.app import create_app
+from services.gateway.backends import Backends
 from services.gateway.compose import highlighted_instances
 from services.gateway.history import PlanHistory, PlanRecord, SceneSnapshot
-from services.gateway.replay import PlanRecorder, history_from_env, render_viewer
+from services.gateway.replay import HandModels, PlanRecorder, history_from_env, render_viewer
 from services.runtime.config import ConfigError
+from tests.helpers import free_ports
 
 
 def _record(request_id: str, size: int = 10, created: float = 1.0) -> PlanRecord:
@@ -289,3 +295,40 @@ def test_a_writer_that_falls_behind_drops_plans_instead_of_hoarding_them(
     asyncio.run(go())
     assert _kept("dropped") == dropped + 1
     assert [s.request_id for s in PlanHistory(tmp_path / "h.sqlite3").recent(5)] == ["dh3-id"]
+
+
+def test_a_kept_plan_of_a_non_latin_hand_is_served_and_its_viewer_says_the_mapper_is_down(
+        tmp_path: Path) -> None:
+    backends = Backends({n: f"127.0.0.1:{p}" for n, p in zip(
+        ("perception", "reasoner", "mapper", "scorer", "tracker"), free_ports(5), strict=True)})
+    response = grasp_pb2.PlanGraspResponse(request_id="u1")
+    scene = SceneSnapshot(np.zeros((3, 3), np.float32), None, np.ones(3, np.int32), (1,))
+    with TestClient(create_app(backends=backends, serve_grpc=False)) as client:
+        client.app.state.recorder.history.put(PlanRecord(  # type: ignore[attr-defined]
+            "u1", 0.0, "手", "interface", 0, b"", response.SerializeToString(), scene.to_npz()))
+        kept = client.get("/v1/grasps/u1")
+        assert kept.status_code == 200  # was a 500: headers are Latin-1 only
+        assert unquote(kept.headers["x-adavlg-hand"]) == "手"
+        page = client.get("/v1/grasps/u1/viewer")
+        assert page.status_code == 200 and "hand not drawn: the mapper answered" in page.text
+
+
+def test_a_hand_model_is_built_once_however_many_viewers_ask_at_once(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import services.hands.model as model_module  # torch: only this test needs it
+
+    built: list[str] = []
+
+    def slow_build(urdf: str, spec: str, directory: Path, with_tables: bool = True) -> object:
+        time.sleep(0.05)
+        built.append(urdf)
+        return object()
+
+    monkeypatch.setattr(model_module, "model_from_text", slow_build)
+    models = HandModels()
+    threads = [threading.Thread(target=models.get, args=("urdf", "spec")) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert built == ["urdf"]
