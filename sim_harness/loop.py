@@ -334,14 +334,14 @@ def table_markdown(rows: list[dict[str, Any]], title: str) -> str:
 
 
 
-def wilson_interval(successes: float, trials: int, z: float = 1.96) -> tuple[float, float]:
+def wilson_interval(successes: float, trials: int) -> tuple[float, float]:
     """95 % Wilson score interval of a success rate (honest at 0 % and 100 % too)."""
     if trials == 0:
         return 0.0, 1.0
-    p = successes / trials
-    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
-    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
-    return max(centre - half, 0.0), min(centre + half, 1.0)
+    from scipy.stats import binomtest
+
+    ci = binomtest(round(successes), trials).proportion_ci(0.95, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
 def plot_clutter(groups: list[tuple[str, list[dict[str, Any]]]], path: Path) -> None:
