@@ -7,7 +7,6 @@ import json
 import math
 import os
 import platform
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -28,6 +27,7 @@ def cmd_plans(args: argparse.Namespace) -> int:
     """The gateway's kept plans: a table of the newest, one plan's 3-D viewer page, or one
     plan replayed against the stack as it is now."""
     from adavlg.client import AdavlgError, GraspClient
+    from adavlg.codecs import plan_file_stem
     from services.runtime.config import gateway_http_url, service_addr
 
     try:
@@ -46,9 +46,7 @@ def cmd_plans(args: argparse.Namespace) -> int:
                 fresh = client.plan_request(client.get_plan_request(args.request_id))
                 print("\n".join(compare_plans(plan, fresh, args.top)))
                 plan = fresh  # the viewer below shows the new plan
-            # The id is the client's: never a path of its own.
-            out = Path(args.out or f"plan-{re.sub(r'[^A-Za-z0-9._-]', '_', plan.request_id)}"
-                                   ".html")
+            out = Path(args.out or f"{plan_file_stem(plan.request_id)}.html")
             client.save_viewer(plan.request_id, out, top=args.top)
     except (AdavlgError, ValueError, OSError) as exc:
         print(f"adavlg plans: {exc}", file=sys.stderr)

@@ -7,7 +7,6 @@ lifespan, so one process serves HTTP 8080 and gRPC 50050 from the same orchestra
 from __future__ import annotations
 
 import asyncio
-import re
 from collections.abc import AsyncIterator, Awaitable
 from contextlib import asynccontextmanager
 from typing import Annotated, Protocol, TypeVar
@@ -22,7 +21,7 @@ from prometheus_client import make_asgi_app
 from pydantic import ValidationError
 from starlette.types import Receive, Scope, Send
 
-from adavlg.codecs import plan_id_from_path, plan_path
+from adavlg.codecs import plan_file_stem, plan_id_from_path, plan_path
 from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, mapper_pb2
 from services.gateway import schemas
 from services.gateway.backends import Backends
@@ -244,9 +243,9 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         if view == "viewer":
             return await viewer_page(request, record, top)
         if view == "request":
-            name = re.sub(r"[^A-Za-z0-9._-]", "_", record.request_id)  # the id is the client's
             return Response(record.request_pb, media_type="application/x-protobuf", headers={
-                "content-disposition": f'attachment; filename="plan-{name}.binpb"'})
+                "content-disposition":
+                    f'attachment; filename="{plan_file_stem(record.request_id)}.binpb"'})
         headers = {"x-adavlg-hand": quote(record.hand, safe="")}  # a header is Latin-1 only
         if "application/x-protobuf" in request.headers.get("accept", ""):
             return Response(record.response_pb, media_type="application/x-protobuf",

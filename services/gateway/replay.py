@@ -9,7 +9,6 @@ right after its POST finds it. A failed write is logged and never fails the plan
 from __future__ import annotations
 
 import asyncio
-import hashlib
 import sqlite3
 import threading
 import time
@@ -38,7 +37,7 @@ _log = get_logger("adavlg.gateway.history")
 DEFAULT_HISTORY_PATH = ".adavlg/gateway/plans.sqlite3"
 # Writes queued at most; beyond, a plan is answered but not kept (counted as dropped).
 MAX_PENDING_WRITES = 8
-# Hands the viewer draws, by source hash: a hand re-registered under its name is rebuilt.
+# Hand models the viewer keeps built, by their URDF + spec text.
 _HAND_CACHE_SIZE = 16
 
 
@@ -153,24 +152,21 @@ class HandModels:
     render in worker threads, and a model is built once."""
 
     def __init__(self) -> None:
-        self._models: dict[str, HandModel] = {}
+        self._models: dict[tuple[str, str], HandModel] = {}
         self._lock = threading.Lock()
 
     def get(self, urdf_text: str, spec_text: str) -> HandModel:
-        key = hashlib.sha256(f"{urdf_text}\0{spec_text}".encode()).hexdigest()
+        key = (urdf_text, spec_text)  # a hand re-registered under its name is another key
         with self._lock:
-            return self._get(key, urdf_text, spec_text)
+            model = self._models.get(key)
+            if model is None:
+                from services.hands.model import model_from_text
 
-    def _get(self, key: str, urdf_text: str, spec_text: str) -> HandModel:
-        model = self._models.get(key)
-        if model is None:
-            from services.hands.model import model_from_text
-
-            model = model_from_text(urdf_text, spec_text, Path("."), with_tables=False)
-            if len(self._models) >= _HAND_CACHE_SIZE:
-                self._models.pop(next(iter(self._models)))
-            self._models[key] = model
-        return model
+                model = model_from_text(urdf_text, spec_text, Path("."), with_tables=False)
+                if len(self._models) >= _HAND_CACHE_SIZE:
+                    self._models.pop(next(iter(self._models)))
+                self._models[key] = model
+            return model
 
 
 def viewer_grasps(model: HandModel | None, grasps: list[types_pb2.HandGrasp],

@@ -7,6 +7,7 @@ Shared by the SDK and the services so that both sides agree byte for byte on wha
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from urllib.parse import quote, unquote
@@ -213,6 +214,12 @@ def plan_path(request_id: str) -> str:
     """``/v1/grasps/<request id>``, the id percent-encoded whole: "/" as %2F so it is not read
     as a path step, and "." as %2E so "." and ".." survive URL normalisation."""
     return "/v1/grasps/" + quote(request_id, safe="").replace(".", "%2E")
+
+
+def plan_file_stem(request_id: str) -> str:
+    """``plan-<request id>`` with every character but letters, digits, "." "_" "-" replaced:
+    a file name for a client's id that can never be a path of its own."""
+    return "plan-" + re.sub(r"[^A-Za-z0-9._-]", "_", request_id)
 
 
 def plan_id_from_path(raw_path: str) -> tuple[str, str]:
