@@ -219,11 +219,33 @@ def _bench(args: argparse.Namespace) -> int:
         write(result, out)
         print(markdown(result, out.with_suffix(".png").name))
         return 0
+    if args.bench_name == "functionality":
+        return bench_functionality(args, out)
     if args.bench_name == "e2e":
         from services.bench_e2e import run_e2e_bench
 
         return run_e2e_bench(out, repeats=args.repeats)
     raise SystemExit(f"unknown benchmark {args.bench_name}")
+
+
+def bench_functionality(args: argparse.Namespace, out: Path) -> int:
+    """Paper Table 2 on our instruction sets: both splits unless --split names one."""
+    from services.reasoner.bench import markdown, plot, run_functionality_bench
+
+    if args.split == "train":
+        raise SystemExit("--split: the instruction sets are validation and heldout (the "
+                         "knowledge base is the training side)")
+    splits = [args.split] if args.split else ["validation", "heldout"]
+    hands = args.hands.split(",") if args.hands else ["parallel", "dh3", "allegro", "inspire"]
+    result = {"bench": "functionality", **run_provenance(),
+              "command": " ".join(["adavlg", "bench", "functionality", *args.argv_tail]),
+              **run_functionality_bench(splits, hands)}
+    out.write_text(json.dumps(result, indent=1) + "\n")
+    plot(result, out.with_suffix(".png"))
+    md = out.with_suffix(".md")
+    md.write_text(markdown(result) + f"\n![accuracies]({out.with_suffix('.png').name})\n")
+    print(md.read_text())
+    return 0
 
 
 def bench_type_priors(args: argparse.Namespace, out: Path) -> int:
@@ -801,13 +823,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_hands)
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
-    p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors", "scorer"])
+    p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors", "scorer",
+                                          "functionality"])
     p.add_argument("--weights", default=DEFAULT_WEIGHTS,
                    help="scorer: the joint model; single_<hand>.pt and loho_<hand>.pt beside it "
                         "are the single-hand and leave-one-hand-out models")
     p.add_argument("--data", default=TRIALS_ROOT, help="scorer: root of <split>/ trial shards")
     p.add_argument("--out", default=None, help="result JSON (default docs/results/NAME.json)")
-    p.add_argument("--hands", default=None, help="mapper: comma-separated hands")
+    p.add_argument("--hands", default=None,
+                   help="mapper, functionality: comma-separated hands")
     p.add_argument("--repeats", type=int, default=20)
     p.add_argument("--speed-repeats", type=int, default=None,
                    help="scorer: timed passes per speed setting, the median reported "
@@ -816,7 +840,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--level", default=None, help="clutter: dense,random,loose (default all)")
     p.add_argument("--split", default=None, choices=["train", "validation", "heldout"],
                    help="clutter: object and scene split (default heldout); "
-                        "type-priors: train only")
+                        "type-priors: train only; functionality: validation or heldout "
+                        "(default both)")
     p.add_argument("--scenes", type=int, default=20)
     p.add_argument("--seed", type=int, default=1_000_000)
     p.add_argument("--mode", default="cluttered", choices=["cluttered", "oracle_interface"])

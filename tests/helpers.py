@@ -30,7 +30,8 @@ def stack_env(log_dir: Path, **extra: str) -> dict[str, str]:
     """Environment giving every service its own free gRPC and metrics port."""
     ports = free_ports(len(SERVICE_NAMES) + len(BACKEND_NAMES) + 1)
     env = {**os.environ, "ADAVLG_LOG_DIR": str(log_dir), "PYTHONUNBUFFERED": "1",
-           "ADAVLG_GATEWAY_HISTORY": str(log_dir / "plans.sqlite3")}
+           "ADAVLG_GATEWAY_HISTORY": str(log_dir / "plans.sqlite3"),
+           "ADAVLG_REASONER_STORE": str(log_dir / "knowledge.sqlite3")}
     for i, name in enumerate(SERVICE_NAMES):
         env[f"ADAVLG_{name.upper()}_ADDR"] = f"127.0.0.1:{ports[i]}"
     for j, name in enumerate(BACKEND_NAMES):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import asyncio
 from collections.abc import AsyncIterator, Awaitable
 from contextlib import asynccontextmanager
-from typing import Annotated, Protocol, TypeVar
+from typing import Annotated, Literal, Protocol, TypeVar
 from urllib.parse import quote
 
 import grpc
@@ -22,7 +22,7 @@ from pydantic import ValidationError
 from starlette.types import Receive, Scope, Send
 
 from adavlg.codecs import plan_file_stem, plan_id_from_path, plan_path
-from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, mapper_pb2
+from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, mapper_pb2, reasoner_pb2
 from services.gateway import schemas
 from services.gateway.backends import Backends
 from services.gateway.checks import rename_fields
@@ -171,6 +171,35 @@ def create_app(*, backends: Backends | None = None, serve_grpc: bool | None = No
         resp = await request.app.state.backends.mapper.ListHands(
             mapper_pb2.ListHandsRequest(), timeout=backend_timeout_s, metadata=_metadata())
         return schemas.grasp_type_usage(resp.hands)
+
+    @app.post("/v1/knowledge", tags=["knowledge"], status_code=201,
+              responses={code: PROBLEM_RESPONSES[code] for code in (413, 422, 503)})
+    async def add_knowledge(body: schemas.KnowledgeIn,
+                            request: Request) -> schemas.KnowledgeAddedOut:
+        """Add grasp-taxonomy or grasp-example records to the reasoner's store (persisted; a
+        record whose id exists replaces it). All or nothing: a bad record is a 422 naming it,
+        and nothing is stored."""
+        resp = await request.app.state.backends.reasoner.AddKnowledge(
+            body.to_proto(), timeout=backend_timeout_s, metadata=_metadata())
+        return schemas.KnowledgeAddedOut(request_id=current_request_id(), ids=list(resp.ids),
+                                         total_records=resp.total_records)
+
+    @app.get("/v1/knowledge", tags=["knowledge"],
+             responses={code: PROBLEM_RESPONSES[code] for code in (422, 503)})
+    async def search_knowledge(
+            request: Request, query: Annotated[str, Query(min_length=1, max_length=2000)],
+            kind: Literal["any", "grasp_type", "grasp_example"] = "any",
+            top_k: Annotated[int, Query(ge=1, le=100)] = 5) -> schemas.KnowledgeSearchOut:
+        """The records most similar to ``query`` (cosine over MiniLM embeddings), best first."""
+        kinds = {"any": reasoner_pb2.KNOWLEDGE_KIND_UNSPECIFIED,
+                 "grasp_type": reasoner_pb2.KNOWLEDGE_KIND_GRASP_TYPE,
+                 "grasp_example": reasoner_pb2.KNOWLEDGE_KIND_GRASP_EXAMPLE}
+        resp = await request.app.state.backends.reasoner.SearchKnowledge(
+            reasoner_pb2.SearchKnowledgeRequest(query=query, kind=kinds[kind], top_k=top_k),
+            timeout=backend_timeout_s, metadata=_metadata())
+        return schemas.KnowledgeSearchOut(request_id=current_request_id(), hits=[
+            schemas.KnowledgeHitOut(record=schemas.KnowledgeRecordIn.from_proto(h.record),
+                                    similarity=h.similarity) for h in resp.hits])
 
     plan_schema = schemas.PlanGraspIn.model_json_schema(
         ref_template="#/components/schemas/{model}")

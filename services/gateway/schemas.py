@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from adavlg.codecs import InvalidArgumentError, plan_path, pose_to_matrix, to_ndarray, vec3
-from adavlg.v1 import grasp_pb2, mapper_pb2, types_pb2
+from adavlg.v1 import grasp_pb2, mapper_pb2, reasoner_pb2, types_pb2
 from services.gateway.history import PlanSummary
 
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -404,3 +404,89 @@ def grasp_type_usage(hands: list[types_pb2.HandInfo]) -> list[GraspTypeUsage]:
                                                             feix_name=t.feix_name, hands=[]))
             entry.hands.append(h.name)
     return sorted(usage.values(), key=lambda u: (u.feix_id, u.name))
+
+
+# --- knowledge (the reasoner's RAG store) ------------------------------------------------------
+Text = Annotated[str, Field(max_length=2000)]
+
+
+class GraspTypeRecordIn(Strict):
+    name: Text
+    feix_id: Annotated[int, Field(ge=0, le=33)] = 0
+    functional_intent: Text
+    active_fingers: Annotated[list[Text], Field(max_length=64)] = []
+    contact_constraints: Text = ""
+    use_cases: Annotated[list[Text], Field(max_length=64)] = []
+    hands: list[str] = Field(default=[], description="read-only: ignored on input, filled "
+                             "from the hand registry on output")
+
+
+class GraspExampleRecordIn(Strict):
+    object: Text
+    task: Text
+    functional_part: Text
+    grasp_type: Text = Field(description="Feix name ('Medium Wrap', 'Ring') or number")
+    reason: Text = ""
+
+
+class KnowledgeRecordIn(Strict):
+    id: Annotated[str, Field(max_length=128)] = Field(
+        default="", description="empty: the store assigns one; an existing id is replaced")
+    grasp_type: GraspTypeRecordIn | None = None
+    grasp_example: GraspExampleRecordIn | None = None
+
+    def to_proto(self, where: str) -> reasoner_pb2.KnowledgeRecord:
+        if (self.grasp_type is None) == (self.grasp_example is None):
+            raise InvalidArgumentError.single(where, "set exactly one of grasp_type, "
+                                              "grasp_example")
+        msg = reasoner_pb2.KnowledgeRecord(id=self.id)
+        if self.grasp_type is not None:
+            t = self.grasp_type
+            msg.grasp_type.CopyFrom(reasoner_pb2.GraspTypeRecord(
+                name=t.name, feix_id=t.feix_id, functional_intent=t.functional_intent,
+                active_fingers=t.active_fingers, contact_constraints=t.contact_constraints,
+                use_cases=t.use_cases))
+        else:
+            assert self.grasp_example is not None
+            x = self.grasp_example
+            msg.grasp_example.CopyFrom(reasoner_pb2.GraspExampleRecord(
+                object=x.object, task=x.task, functional_part=x.functional_part,
+                grasp_type=x.grasp_type, reason=x.reason))
+        return msg
+
+    @classmethod
+    def from_proto(cls, r: reasoner_pb2.KnowledgeRecord) -> KnowledgeRecordIn:
+        if r.WhichOneof("record") == "grasp_type":
+            t = r.grasp_type
+            return cls(id=r.id, grasp_type=GraspTypeRecordIn(
+                name=t.name, feix_id=t.feix_id, functional_intent=t.functional_intent,
+                active_fingers=list(t.active_fingers), contact_constraints=t.contact_constraints,
+                use_cases=list(t.use_cases), hands=list(t.hands)))
+        x = r.grasp_example
+        return cls(id=r.id, grasp_example=GraspExampleRecordIn(
+            object=x.object, task=x.task, functional_part=x.functional_part,
+            grasp_type=x.grasp_type, reason=x.reason))
+
+
+class KnowledgeIn(Strict):
+    records: Annotated[list[KnowledgeRecordIn], Field(min_length=1, max_length=1000)]
+
+    def to_proto(self) -> reasoner_pb2.AddKnowledgeRequest:
+        return reasoner_pb2.AddKnowledgeRequest(
+            records=[r.to_proto(f"records[{i}]") for i, r in enumerate(self.records)])
+
+
+class KnowledgeAddedOut(BaseModel):
+    request_id: str
+    ids: list[str]
+    total_records: int
+
+
+class KnowledgeHitOut(BaseModel):
+    record: KnowledgeRecordIn
+    similarity: float = Field(description="cosine similarity in [-1, 1]")
+
+
+class KnowledgeSearchOut(BaseModel):
+    request_id: str
+    hits: list[KnowledgeHitOut]
