@@ -3,7 +3,8 @@ FROM python:3.11-slim
 
 ENV PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 \
     ADAVLG_BIND_HOST=0.0.0.0 ADAVLG_LOG_DIR=/var/log/adavlg \
-    ADAVLG_GATEWAY_HISTORY=/var/lib/adavlg/plans.sqlite3
+    ADAVLG_GATEWAY_HISTORY=/var/lib/adavlg/plans.sqlite3 \
+    ADAVLG_REASONER_STORE=/var/lib/adavlg/knowledge.sqlite3
 RUN apt-get update && apt-get install -y --no-install-recommends libgl1 libglib2.0-0 \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /app

@@ -33,6 +33,8 @@ services:
   reasoner:
     <<: *service
     command: ["python", "-m", "services.reasoner"]
+    volumes:
+      - knowledge:/var/lib/adavlg
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "services.runtime.probe", "127.0.0.1:50052"]
@@ -87,3 +89,5 @@ services:
 volumes:
   # The gateway's kept plans (GET /v1/grasps/{id} and its viewer) outlive a container.
   plan-history:
+  # Knowledge added to the reasoner (POST /v1/knowledge) outlives a container.
+  knowledge:

@@ -144,7 +144,7 @@ def check_bench_flags(args: argparse.Namespace) -> None:
                          f"{', '.join(CLUTTER_LEVELS)}")
     counts_or_exit((("--scenes", args.scenes), ("--repeats", args.repeats)))
     _in_range_or_exit(args, {"arm-error-mm": (0.0, 50.0), "arm-error-deg": (0.0, 30.0)})
-    if args.bench_name == "clutter":
+    if args.bench_name in ("clutter", "language"):
         scene_seeds_or_exit(args.split or "heldout", args.seed, args.scenes or 1)
 
 
@@ -221,6 +221,8 @@ def _bench(args: argparse.Namespace) -> int:
         return 0
     if args.bench_name == "functionality":
         return bench_functionality(args, out)
+    if args.bench_name == "language":
+        return bench_language(args, out)
     if args.bench_name == "e2e":
         from services.bench_e2e import run_e2e_bench
 
@@ -244,6 +246,42 @@ def bench_functionality(args: argparse.Namespace, out: Path) -> int:
     plot(result, out.with_suffix(".png"))
     md = out.with_suffix(".md")
     md.write_text(markdown(result) + f"\n![accuracies]({out.with_suffix('.png').name})\n")
+    print(md.read_text())
+    return 0
+
+
+def bench_language(args: argparse.Namespace, out: Path) -> int:
+    """Paper Table 3 in PyBullet: instructions naming objects of cluttered scenes, mode
+    functional against a live stack (started here when none answers)."""
+    from adavlg.client import GraspClient
+    from services.runtime.config import gateway_http_url, service_addr
+    from services.stack import running_stack
+    from sim_harness.language import run_language_bench, table_markdown
+
+    hands = (args.hand or "dh3,allegro,inspire,parallel").split(",")
+    split = args.split or "heldout"
+    if split == "train":
+        raise SystemExit("--split: validation or heldout (train objects taught the models)")
+    records_path = out.with_suffix(".trials.jsonl")
+    rows = []
+    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
+                                           timeout_s=120) as client:
+        for hand in hands:
+            summary, _ = run_language_bench(client, hand, split, args.scenes, args.seed,
+                                            records_path=records_path)
+            rows.append(summary)
+    result = {"bench": "language", **run_provenance(), "seed": args.seed,
+              "command": " ".join(["adavlg", "bench", "language", *args.argv_tail]),
+              "rows": rows}
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    md = out.with_suffix(".md")
+    md.write_text("# Language-guided target grasping (paper Table 3, PyBullet)\n\n"
+                  f"`{result['command']}` at commit `{result['commit'][:12]}`; "
+                  "success = the named object grasped and lifted; 'on the part' = the "
+                  "contact lies on the part a person would hold for the task.\n\n"
+                  + table_markdown(rows) + "\n\nPaper (Isaac Sim, GraspNet-1B / "
+                  "GraspClutter6D): DH3 88.9 / 84.9 %, Allegro 82.2 / 76.4 %, Inspire 86.9 / "
+                  "82.6 %.\n")
     print(md.read_text())
     return 0
 
@@ -824,7 +862,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
     p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors", "scorer",
-                                          "functionality"])
+                                          "functionality", "language"])
     p.add_argument("--weights", default=DEFAULT_WEIGHTS,
                    help="scorer: the joint model; single_<hand>.pt and loho_<hand>.pt beside it "
                         "are the single-hand and leave-one-hand-out models")

@@ -35,11 +35,18 @@ spec:
             grpc: {port: 50052}
             periodSeconds: 20
           resources:
-            requests: {cpu: "250m", memory: 512Mi}
-            limits: {memory: 1Gi}
+            requests: {cpu: "250m", memory: 768Mi}
+            limits: {memory: 1536Mi}
           securityContext:
             allowPrivilegeEscalation: false
             capabilities: {drop: ["ALL"]}
+          volumeMounts:
+            - {name: knowledge, mountPath: /var/lib/adavlg}
+      volumes:
+        # Added knowledge survives container restarts, not rescheduling; use a
+        # PersistentVolumeClaim to keep it (one reasoner replica writes it).
+        - name: knowledge
+          emptyDir: {sizeLimit: 256Mi}
 ---
 apiVersion: v1
 kind: Service

@@ -33,8 +33,9 @@ def _given(request: grasp_pb2.PlanGraspRequest) -> dict[str, bool]:
 MODE_FIELDS = {
     _INTERFACE: {"interface", "scene_points_m", "table_z_m"},
     _CLUTTERED: {"views", "target", "workspace"},
+    _FUNCTIONAL: {"views", "target", "workspace", "instruction", "reasoner_backend"},
 }
-# Who reads a field nobody implemented reads yet (the functional mode, a later issue).
+# Fields only the functional mode reads.
 _FUNCTIONAL_ONLY = {"instruction", "reasoner_backend"}
 
 

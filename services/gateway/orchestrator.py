@@ -15,22 +15,18 @@ import grpc
 import numpy as np
 
 from adavlg.codecs import from_ndarray
-from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, scorer_pb2, types_pb2
+from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, reasoner_pb2, scorer_pb2, types_pb2
 from services.gateway import checks, compose
 from services.gateway.backends import Backends
 from services.gateway.history import SceneSnapshot
 from services.runtime.config import ConfigError, env_float, env_int, env_str
 from services.runtime.errors import (
     InvalidArgumentError,
-    UnimplementedError,
     violations_from_rpc_error,
 )
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 
-_MODE_LATER = {
-    grasp_pb2.GRASP_MODE_FUNCTIONAL: "mode 'functional' needs the cognitive prior (reasoner and "
-                                     "grounding), which lands in a later issue",
-}
+MAX_INSTRUCTION_CHARS = 2_000
 
 
 # Robust re-ranking defaults (see GraspPlanner): off until validation clutter says otherwise
@@ -103,8 +99,6 @@ class GraspPlanner:
         if mode not in checks.MODE_NAMES:
             raise InvalidArgumentError.single("mode", f"unknown mode {mode}")
         checks.check_enums(request)
-        if mode in _MODE_LATER:
-            raise UnimplementedError(_MODE_LATER[mode])
         checks.check_mode_fields(request, mode)
         if mode == grasp_pb2.GRASP_MODE_INTERFACE:
             table_z_m = request.table_z_m if request.HasField("table_z_m") else None
@@ -117,6 +111,8 @@ class GraspPlanner:
                     f"the table (table_z_m {table_z_m} m) or the scene points"
                     if table_z_m is not None else "the scene points")
             scene = compose.interface_snapshot(request.interface.object, request.scene_points_m)
+        elif mode == grasp_pb2.GRASP_MODE_FUNCTIONAL:
+            response, scene = await self._functional(request, deadline)
         else:
             response, scene = await self._cluttered(request, deadline)
         response.mode = mode
@@ -163,6 +159,112 @@ class GraspPlanner:
             response.timings.stage_ms[f"perception.{name}"] = ms
         return response, compose.perceived_snapshot(
             scene, compose.highlighted_instances(targets, response.grasps))
+
+    async def _functional(self, request: grasp_pb2.PlanGraspRequest, deadline: Deadline,
+                          ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
+        """M_c o M_s then the base policy: views -> scene -> reasoner (object, part, types)
+        -> grounding (instance, functional CGRs A^O) -> hand grasps of those types."""
+        if not request.views:
+            raise InvalidArgumentError.single("views", "mode 'functional' needs camera views")
+        instruction = " ".join(request.instruction.split())
+        if not instruction:
+            raise InvalidArgumentError.single("instruction", "mode 'functional' needs an "
+                                              "instruction, e.g. 'grasp the mug to pour water'")
+        if len(instruction) > MAX_INSTRUCTION_CHARS:
+            raise InvalidArgumentError.single("instruction",
+                                              f"longer than {MAX_INSTRUCTION_CHARS} characters")
+        checks.check_target(request)
+        await self._check_hand(request.hand, deadline)
+        perceive = perception_pb2.PerceiveRequest(views=request.views)
+        if request.HasField("workspace"):
+            perceive.workspace.CopyFrom(request.workspace)
+        t0 = time.perf_counter()
+        scene = await self.backends.perception.Perceive(perceive, timeout=deadline.remaining(),
+                                                        metadata=self.metadata())
+        stage_ms = {"perception": (time.perf_counter() - t0) * 1000}
+        if scene.empty_reason:
+            response = grasp_pb2.PlanGraspResponse(
+                ranking=types_pb2.RANKING_CGR_PROBABILITY,
+                empty_reason=scene.empty_reason + checks.unmatched_target(request))
+            response.timings.stage_ms.update(stage_ms)
+            return response, compose.perceived_snapshot(scene, ())
+        labels = sorted({i.label for i in scene.instances if i.label})
+        t0 = time.perf_counter()
+        inferred = await self.backends.reasoner.Infer(
+            reasoner_pb2.InferRequest(instruction=instruction, hand=request.hand,
+                                      object_candidates=labels,
+                                      backend=request.reasoner_backend),
+            timeout=deadline.remaining(), metadata=self.metadata())
+        stage_ms["reasoner"] = (time.perf_counter() - t0) * 1000
+        ground_request = perception_pb2.GroundRequest(
+            scene_id=scene.scene_id, object_phrase=inferred.target_object,
+            part_phrase=inferred.functional_part)
+        if request.HasField("target"):  # the client's choice of object beats the phrase
+            points = from_ndarray(scene.points_m, "perception.points_m", shape=(None, 3))
+            ids = from_ndarray(scene.instance_ids, "perception.instance_ids")
+            chosen = compose.select_instances(request, scene, points, ids)
+            ground_request.target.instance_id = chosen[0]
+        t0 = time.perf_counter()
+        grounded = await self.backends.perception.Ground(
+            ground_request, timeout=deadline.remaining(), metadata=self.metadata())
+        stage_ms["grounding"] = (time.perf_counter() - t0) * 1000
+        allowed = list(request.constraints.grasp_types)
+        types = [t for t in inferred.grasp_types if not allowed or t in allowed] or allowed
+        part_iface = types_pb2.GraspInterface()
+        part_iface.CopyFrom(grounded.interface)
+        objects = {grounded.instance_id: grounded.interface.object}
+        # Functional first: the inferred types on the part. If nothing is executable there,
+        # every allowed type on the part, then the whole object (its scene CGRs), so the
+        # robot still gets the object; which plan was made is said in a step.
+        attempts = [(part_iface, types, "")]
+        if types != allowed:
+            attempts.append((part_iface, allowed, "every allowed type on the part"))
+        part_name = grounded.part or inferred.functional_part
+        if part_name:
+            points = from_ndarray(scene.points_m, "perception.points_m", shape=(None, 3))
+            normals = from_ndarray(scene.normals, "perception.normals", shape=(None, 3))
+            ids = from_ndarray(scene.instance_ids, "perception.instance_ids")
+            whole = compose.slice_interface(scene, points, normals, ids, [grounded.instance_id])
+            whole.object.CopyFrom(grounded.interface.object)
+            attempts.append((whole, types, "the inferred types anywhere on the object"))
+            if types != allowed:
+                attempts.append((whole, allowed, "every allowed type anywhere on the object"))
+        tried: dict[str, float] = {}
+        how = ""
+        for k, (iface, grasp_types, plan_how) in enumerate(attempts):
+            how = plan_how
+            iface.grasp_types[:] = grasp_types
+            response, stats = await self._base_policy(request, iface, scene.points_m,
+                                                      scene.table_z_m, deadline, objects)
+            if response.grasps or k == len(attempts) - 1:
+                break
+            for name, ms in response.timings.stage_ms.items():
+                tried[f"{name}.attempt_{k + 1}"] = ms
+        response.timings.stage_ms.update(tried)
+        fallback = ""
+        if k > 0:
+            fallback = (f"no executable grasp of {', '.join(types) or 'any type'} on the "
+                        f"{part_name or 'object'}; planned with {how}")
+        response.scene_id = scene.scene_id
+        target = response.target
+        target.instance_id = grounded.instance_id
+        target.object = inferred.target_object
+        target.functional_part = grounded.part or inferred.functional_part
+        target.grasp_types[:] = list(iface.grasp_types)  # the types the plan was made with
+        target.steps.extend(inferred.steps)
+        if grounded.note or fallback:
+            target.steps.add(name="grounding", answer="; ".join(
+                n for n in (grounded.note, fallback) if n), confidence=grounded.confidence)
+        target.confidence = min(inferred.confidence, grounded.confidence)
+        if not response.grasps:
+            response.empty_reason = (
+                f"on the {inferred.target_object} (instance {grounded.instance_id}): "
+                + self._empty_reason(request, iface, stats, "grounding kept none on the part",
+                                     "the table or other objects"))
+        response.timings.stage_ms.update(stage_ms)
+        for name, ms in scene.timings.stage_ms.items():
+            response.timings.stage_ms[f"perception.{name}"] = ms
+        return response, compose.perceived_snapshot(scene, [grounded.instance_id])
 
     async def _base_policy(self, request: grasp_pb2.PlanGraspRequest,
                            interface: types_pb2.GraspInterface, scene_points_m: types_pb2.NdArray,

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import asyncio
 import threading
+import time
 from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
 import grpc
 import numpy as np
@@ -13,14 +16,23 @@ from adavlg.codecs import FieldViolation, InvalidArgumentError, to_ndarray, vec3
 from adavlg.v1 import perception_pb2 as pb
 from adavlg.v1 import perception_pb2_grpc as pb_grpc
 from services.perception.cache import SceneCache
-from services.perception.cgr import CgrOptions
+from services.perception.cgr import CgrOptions, SceneCgrs, merge_cgrs
 from services.perception.core import PerceptionOptions, Scene, perceive
 from services.perception.features import Backbone, make_backbone
 from services.perception.fusion import DEFAULT_WORKSPACE_M
+from services.perception.grounding import (
+    CATEGORIES,
+    SERVED_WEIGHTS,
+    GroundingNet,
+    InstanceReading,
+    ground,
+    load_model,
+    read_instances,
+)
 from services.perception.instances import DEFAULT_SEGMENTATION, check_segmentation
 from services.perception.views import decode_views
 from services.runtime.config import env_float, env_int, env_str
-from services.runtime.errors import UnimplementedError
+from services.runtime.errors import NotFoundError, UnimplementedError
 from services.runtime.interceptors import current_request_id
 from services.runtime.limits import check_scene_extent
 from services.runtime.server import ServiceDefinition
@@ -72,7 +84,28 @@ def decode_options(request: pb.PerceiveRequest) -> PerceptionOptions:
     return opts
 
 
-def encode_scene(scene: Scene, scene_id: str) -> pb.PerceiveResponse:
+# An instance is labelled with the grounding model's category when it is at least this sure.
+LABEL_MIN_PROBABILITY = 0.5
+
+
+@dataclass
+class CachedScene:
+    scene: Scene
+    readings: list[InstanceReading]  # empty without a grounding model
+
+
+def instance_labels(readings: list[InstanceReading]) -> dict[int, str]:
+    out = {}
+    for r in readings:
+        k = int(np.argmax(r.category_probabilities))
+        if CATEGORIES[k] != "other" and r.category_probabilities[k] >= LABEL_MIN_PROBABILITY:
+            out[r.instance_id] = CATEGORIES[k]
+    return out
+
+
+def encode_scene(scene: Scene, scene_id: str,
+                 labels: dict[int, str] | None = None) -> pb.PerceiveResponse:
+    labels = labels or {}
     c = scene.cloud
     resp = pb.PerceiveResponse(
         request_id=current_request_id(), scene_id=scene_id,
@@ -81,7 +114,8 @@ def encode_scene(scene: Scene, scene_id: str) -> pb.PerceiveResponse:
         descriptors=to_ndarray(scene.descriptors, "float32"),
         instance_ids=to_ndarray(scene.instance_ids, "int32"), table_z_m=scene.table_z_m,
         instances=[pb.SceneInstance(instance_id=i.instance_id, point_count=i.point_count,
-                                    centroid_m=vec3(i.centroid_m), extent_m=vec3(i.extent_m))
+                                    centroid_m=vec3(i.centroid_m), extent_m=vec3(i.extent_m),
+                                    label=labels.get(i.instance_id, ""))
                    for i in scene.instances])
     g = scene.cgrs
     resp.cgrs.contact_points_m.CopyFrom(to_ndarray(g.contact_points_m, "float32"))
@@ -100,7 +134,11 @@ def encode_scene(scene: Scene, scene_id: str) -> pb.PerceiveResponse:
 class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
     def __init__(self) -> None:
         self.backbone: Backbone | None = None
-        self.cache: SceneCache[Scene] = SceneCache(
+        self.grounding: GroundingNet | None = None
+        self.embedder = None
+        path = env_str("ADAVLG_PERCEPTION_GROUNDING_WEIGHTS", str(SERVED_WEIGHTS))
+        self.grounding_weights = None if path.lower() in ("", "none") else Path(path)
+        self.cache: SceneCache[CachedScene] = SceneCache(
             env_int("ADAVLG_PERCEPTION_CACHE_SCENES", 16),
             env_float("ADAVLG_PERCEPTION_CACHE_TTL_S", 600.0))
         # One perception at a time: two cores, and the backbone is not reentrant-fast.
@@ -115,6 +153,15 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
         self.backbone = await asyncio.to_thread(make_backbone)
         # Warm-up so the first request does not pay for lazy initialisation.
         await asyncio.to_thread(self.backbone, np.zeros((1, 240, 320, 3), np.uint8))
+        if self.grounding_weights is not None:
+            if not self.grounding_weights.is_file():
+                raise FileNotFoundError(
+                    f"ADAVLG_PERCEPTION_GROUNDING_WEIGHTS={self.grounding_weights} does not "
+                    "exist (none = serve without grounding)")
+            from services.embedding import default_embedder
+
+            self.grounding = await asyncio.to_thread(load_model, self.grounding_weights)
+            self.embedder = await asyncio.to_thread(default_embedder)
 
     def _run(self, request: pb.PerceiveRequest,
              should_stop: Callable[[], bool] | None = None) -> pb.PerceiveResponse:
@@ -125,8 +172,16 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
                                         for i in range(len(views))])
         opts = decode_options(request)
         scene = perceive(views, self.backbone, opts, should_stop)
-        scene_id = self.cache.put(scene) if not scene.empty_reason else ""
-        return encode_scene(scene, scene_id)
+        readings: list[InstanceReading] = []
+        if self.grounding is not None and not scene.empty_reason:
+            t0 = time.perf_counter()
+            c = scene.cloud
+            readings = read_instances(self.grounding, c.points_m.astype(np.float64),
+                                      c.normals.astype(np.float64), c.colors,
+                                      scene.instance_ids, scene.table_z_m)
+            scene.stage_ms["categories"] = (time.perf_counter() - t0) * 1000
+        scene_id = self.cache.put(CachedScene(scene, readings)) if not scene.empty_reason else ""
+        return encode_scene(scene, scene_id, instance_labels(readings))
 
     async def Perceive(self, request: pb.PerceiveRequest,
                        context: grpc.aio.ServicerContext) -> pb.PerceiveResponse:
@@ -143,11 +198,72 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
                 await asyncio.gather(work, return_exceptions=True)
                 raise
 
+    def _ground(self, request: pb.GroundRequest) -> pb.GroundResponse:
+        t0 = time.perf_counter()
+        if self.grounding is None or self.embedder is None:
+            raise UnimplementedError(
+                "Ground is not available: this perception service was started with "
+                "ADAVLG_PERCEPTION_GROUNDING_WEIGHTS=none (unset it for the committed model)")
+        if not request.scene_id:
+            raise InvalidArgumentError.single("scene_id", "required (from a Perceive response)")
+        cached = self.cache.get(request.scene_id)
+        if cached is None:
+            raise NotFoundError(f"scene '{request.scene_id}' is not cached (expired after "
+                                f"{self.cache.ttl_s:g} s or evicted); perceive again")
+        which = request.target.WhichOneof("target") if request.HasField("target") else None
+        if which == "pixel":
+            raise InvalidArgumentError.single(
+                "target.pixel", "Ground takes an instance id; pixels are resolved by the "
+                "gateway (PlanGrasp with target.pixel)")
+        instance = request.target.instance_id if which == "instance_id" else 0
+        if not instance and not request.object_phrase.strip():
+            raise InvalidArgumentError.single("object_phrase",
+                                              "required unless target.instance_id is set")
+        for name in ("object_phrase", "part_phrase"):
+            if len(getattr(request, name)) > 500:
+                raise InvalidArgumentError.single(name, "longer than 500 characters")
+        scene = cached.scene
+        c, g = scene.cloud, scene.cgrs
+        try:
+            result = ground(cached.readings, scene.instance_ids, g.instance_ids,
+                            g.point_indices, request.object_phrase, request.part_phrase,
+                            self.embedder.encode, instance, c.points_m)
+        except LookupError as exc:
+            if instance:
+                raise InvalidArgumentError.single("target.instance_id", str(exc)) from exc
+            raise NotFoundError(str(exc)) from exc
+        rows = result.rows
+        fields = ("contact_points_m", "approaches", "baselines", "widths_m", "probabilities",
+                  "instance_ids", "point_indices")
+        on_part = SceneCgrs(**{f: getattr(g, f)[result.cgr_rows] for f in fields})
+        functional = merge_cgrs([on_part, result.part_cgrs], len(on_part) + len(result.part_cgrs))
+        resp = pb.GroundResponse(request_id=current_request_id(),
+                                 instance_id=result.instance_id, confidence=result.confidence,
+                                 part_probabilities=to_ndarray(result.part_probabilities,
+                                                               "float32"))
+        obj = resp.interface.object
+        obj.points_m.CopyFrom(to_ndarray(c.points_m[rows], "float32"))
+        obj.normals.CopyFrom(to_ndarray(c.normals[rows], "float32"))
+        obj.instance_id = result.instance_id
+        obj.label = result.category if result.category != "other" else ""
+        if scene.descriptors.shape[1]:
+            obj.descriptors.CopyFrom(to_ndarray(scene.descriptors[rows], "float32"))
+        a, f = resp.interface.cgrs, functional
+        a.contact_points_m.CopyFrom(to_ndarray(f.contact_points_m, "float32"))
+        a.approaches.CopyFrom(to_ndarray(f.approaches, "float32"))
+        a.baselines.CopyFrom(to_ndarray(f.baselines, "float32"))
+        a.widths_m.CopyFrom(to_ndarray(f.widths_m, "float32"))
+        a.contact_probabilities.CopyFrom(to_ndarray(f.probabilities, "float32"))
+        a.instance_ids.CopyFrom(to_ndarray(f.instance_ids, "int32"))
+        a.point_indices.CopyFrom(to_ndarray(f.point_indices, "int64"))
+        resp.part = result.part
+        resp.note = result.note
+        resp.timings.stage_ms["ground"] = (time.perf_counter() - t0) * 1000
+        return resp
+
     async def Ground(self, request: pb.GroundRequest,
                      context: grpc.aio.ServicerContext) -> pb.GroundResponse:
-        raise UnimplementedError(
-            "Ground (object/part grounding from language) is not available in this release; it "
-            "lands with the cognitive prior.")
+        return await asyncio.to_thread(self._ground, request)
 
 
 def definition() -> ServiceDefinition:

@@ -154,7 +154,7 @@ def plot(result: dict[str, Any], path: Path) -> None:
 
 def run_functionality_bench(splits: Sequence[str], hand_names: Sequence[str],
                             store_path: str | None = None) -> dict[str, Any]:
-    from services.reasoner.embedding import default_embedder
+    from services.embedding import default_embedder
     from services.reasoner.server import hand_types
 
     embedder = default_embedder()

@@ -60,8 +60,15 @@ class OpenAIChatBackend:
                 f"Objects in the scene: {', '.join(object_candidates) or 'unknown'}\n"
                 f"Allowed grasp types: {allowed_text}\n"
                 f"Knowledge records: {json.dumps(records, default=list)}")
-        schema = LlmAnswer.model_json_schema()
-        schema["properties"]["grasp_types"]["items"] = {"type": "string", "enum": allowed}
+        # Strict structured outputs (OpenAI) take only a subset of JSON schema: every field
+        # required, no extra properties, no length keywords; pydantic checks lengths on return.
+        text = {"type": "string"}
+        schema = {"type": "object", "additionalProperties": False,
+                  "required": list(LlmAnswer.model_fields),
+                  "properties": {**{k: text for k in LlmAnswer.model_fields
+                                    if k != "grasp_types"},
+                                 "grasp_types": {"type": "array", "items": {
+                                     "type": "string", "enum": allowed}}}}
         return {"model": self.model, "temperature": 0,
                 "messages": [{"role": "system", "content": SYSTEM_PROMPT},
                              {"role": "user", "content": user}],
@@ -105,7 +112,8 @@ class OpenAIChatBackend:
 
         obj = answer.target_object.strip().lower()
         part = answer.functional_part.strip().lower()
-        steps = (step("task_intent", answer.task_intent, answer.task_intent == reference.task),
+        task = answer.task_intent.strip().lower()
+        steps = (step("task_intent", task, task == reference.task),
                  step("target_object", obj, obj == reference.target_object),
                  step("functional_part", part, part == reference.functional_part),
                  step("grasp_requirements", answer.grasp_requirements, False),
@@ -115,5 +123,4 @@ class OpenAIChatBackend:
         ranking = tuple((hand_feix.get(t, feix_id_of(t) or 0), 1.0 / (k + 1))
                         for k, t in enumerate(types))
         confidence = min(s.confidence for s in (steps[1], steps[2], steps[4]))
-        return Inference(obj, part, tuple(types), ranking, steps, confidence,
-                         answer.task_intent), ""
+        return Inference(obj, part, tuple(types), ranking, steps, confidence, task), ""

@@ -125,7 +125,7 @@ class ReasonerServicer(pb_grpc.ReasonerServiceServicer):
                                 else pb.REASONER_BACKEND_RETRIEVAL)
 
     async def load(self) -> None:
-        from services.reasoner.embedding import default_embedder
+        from services.embedding import default_embedder
 
         path = env_str("ADAVLG_REASONER_STORE", DEFAULT_STORE_PATH)
         embedder = await asyncio.to_thread(default_embedder)

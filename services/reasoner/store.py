@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 
 from adavlg.codecs import InvalidArgumentError
-from services.reasoner.embedding import TextEmbedder
+from services.embedding import TextEmbedder
 from services.taxonomy import FEIX, feix_id_of
 
 KNOWLEDGE_DIR = Path(__file__).with_name("knowledge")

@@ -28,7 +28,7 @@ from adavlg.codecs import (
     vec3,
 )
 from adavlg.rich_status import field_violations
-from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, types_pb2
+from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, reasoner_pb2, types_pb2
 
 MAX_MESSAGE_BYTES = 64 * 1024 * 1024
 UINT32_MAX = 2**32 - 1
@@ -95,6 +95,11 @@ class PlanResult:
     target_instance_id: int = 0
     empty_reason: str = ""
     scorer_model_version: str = ""  # the decision model that scored them ("" = no scorer)
+    # Mode functional: what the reasoner and grounding decided.
+    target_object: str = ""
+    functional_part: str = ""
+    inferred_grasp_types: list[str] = field(default_factory=list)
+    reasoning: list[dict[str, Any]] = field(default_factory=list)  # name, answer, confidence
 
     def __len__(self) -> int:
         return len(self.grasps)
@@ -115,7 +120,11 @@ class PlanResult:
             scores=np.array([g.score for g in gs]), widths_m=np.array([g.width_m for g in gs]),
             stage_ms=dict(r.timings.stage_ms), total_ms=r.timings.total_ms, grasps=gs,
             scene_id=r.scene_id, target_instance_id=r.target.instance_id,
-            empty_reason=r.empty_reason, scorer_model_version=r.scorer_model_version)
+            empty_reason=r.empty_reason, scorer_model_version=r.scorer_model_version,
+            target_object=r.target.object, functional_part=r.target.functional_part,
+            inferred_grasp_types=list(r.target.grasp_types),
+            reasoning=[{"name": st.name, "answer": st.answer, "confidence": st.confidence,
+                        "evidence_ids": list(st.evidence_ids)} for st in r.target.steps])
 
 
 def cgr_array(contact_points_m: np.ndarray, approaches: np.ndarray, baselines: np.ndarray,
@@ -433,6 +442,30 @@ class GraspClient:
     def grasp_types(self) -> list[dict[str, Any]]:
         return self._get_json("/v1/grasp-types")
 
+    # --- knowledge (the reasoner's store) -----------------------------------------------------
+    def add_knowledge(self, records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+        """Add grasp knowledge, e.g. ``[{"grasp_example": {"object": "ladle", "task": "serve",
+        "functional_part": "handle", "grasp_type": "Small Diameter", "reason": "..."}}]``
+        (or ``{"grasp_type": {...}}``; an ``"id"`` replaces that record). All or nothing:
+        returns ``{"ids", "total_records", "request_id"}``."""
+        if isinstance(records, dict) or not isinstance(records, Sequence):
+            raise InvalidArgumentError.single("records", "a list of records (dicts)")
+        resp = self._request("POST", "/v1/knowledge", json={"records": list(records)})
+        _raise_for_problem(resp)
+        return self._json(resp)
+
+    def search_knowledge(self, query: str, kind: str = "any", top_k: int = 5,
+                         ) -> list[dict[str, Any]]:
+        """The knowledge records most similar to ``query``: ``[{"record", "similarity"}]``;
+        ``kind``: "any", "grasp_type" or "grasp_example"."""
+        if kind not in ("any", "grasp_type", "grasp_example"):
+            raise InvalidArgumentError.single("kind", f"{kind!r}: any, grasp_type or "
+                                                      "grasp_example")
+        resp = self._request("GET", "/v1/knowledge", params={
+            "query": query, "kind": kind, "top_k": _int_in(top_k, "top_k", 1, 100)})
+        _raise_for_problem(resp)
+        return self._json(resp)["hits"]
+
     # --- planning ----------------------------------------------------------------------------
     def plan_request(self, request: grasp_pb2.PlanGraspRequest,
                      request_id: str | None = None) -> PlanResult:
@@ -454,12 +487,17 @@ class GraspClient:
         workspace_m: tuple[Sequence[float], Sequence[float]] | None = None,
         grasp_types: Sequence[str] = (), max_candidates: int = 0,
         approach_cone_axis: Sequence[float] | None = None, max_approach_angle_deg: float = 0.0,
-        request_id: str | None = None,
+        request_id: str | None = None, instruction: str | None = None,
+        reasoner_backend: str = "",
     ) -> PlanResult:
-        """Mode ``cluttered``: calibrated RGB-D views -> ranked grasps for ``hand``.
+        """Mode ``cluttered``: calibrated RGB-D views -> ranked grasps for ``hand``; with an
+        ``instruction`` ("grasp the mug to pour water"), mode ``functional``: the target
+        object, its functional part and the grasp types are inferred from it
+        (``PlanResult.target_object`` and ``.reasoning`` say what was decided).
 
         Build views with ``camera_view``. ``target_pixel`` is (view_index, u, v); without a
-        target every object in the scene is a candidate. Arguments the gateway would refuse
+        target every object in the scene is a candidate. ``reasoner_backend``: "" (the
+        server's default), "retrieval" or "openai". Arguments the gateway would refuse
         raise ``InvalidArgumentError`` naming them before anything is sent.
         """
         try:
@@ -476,6 +514,20 @@ class GraspClient:
                     f"views[{i}]", f"{type(view).__name__}: build views with camera_view(...)")
         req = grasp_pb2.PlanGraspRequest(hand=_hand_name(hand),
                                          mode=grasp_pb2.GRASP_MODE_CLUTTERED, views=views)
+        if instruction is not None:
+            if not isinstance(instruction, str) or not instruction.strip():
+                raise InvalidArgumentError.single("instruction", "a non-empty text, e.g. "
+                                                                 "'grasp the mug to pour water'")
+            req.mode = grasp_pb2.GRASP_MODE_FUNCTIONAL
+            req.instruction = instruction
+        backends = {"": 0, "retrieval": reasoner_pb2.REASONER_BACKEND_RETRIEVAL,
+                    "openai": reasoner_pb2.REASONER_BACKEND_OPENAI}
+        if reasoner_backend not in backends:
+            raise InvalidArgumentError.single("reasoner_backend", f"{reasoner_backend!r}: one "
+                                              "of '', 'retrieval', 'openai'")
+        if reasoner_backend and instruction is None:
+            raise InvalidArgumentError.single("reasoner_backend", "only with an instruction")
+        req.reasoner_backend = backends[reasoner_backend]
         if target_instance is not None and target_pixel is not None:
             raise InvalidArgumentError.single("target_pixel", "give target_instance or "
                                                               "target_pixel, not both")

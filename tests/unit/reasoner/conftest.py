@@ -7,8 +7,8 @@ import hashlib
 import numpy as np
 import pytest
 
+from services.embedding import default_embedder
 from services.reasoner.core import HandTypes
-from services.reasoner.embedding import default_embedder
 from services.reasoner.store import KnowledgeStore
 
 

@@ -88,17 +88,21 @@ class GroundRequest(_message.Message):
     def __init__(self, scene_id: _Optional[str] = ..., object_phrase: _Optional[str] = ..., part_phrase: _Optional[str] = ..., target: _Optional[_Union[_types_pb2.TargetSelector, _Mapping]] = ...) -> None: ...
 
 class GroundResponse(_message.Message):
-    __slots__ = ("request_id", "instance_id", "confidence", "interface", "part_probabilities", "timings")
+    __slots__ = ("request_id", "instance_id", "confidence", "interface", "part_probabilities", "timings", "part", "note")
     REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
     INSTANCE_ID_FIELD_NUMBER: _ClassVar[int]
     CONFIDENCE_FIELD_NUMBER: _ClassVar[int]
     INTERFACE_FIELD_NUMBER: _ClassVar[int]
     PART_PROBABILITIES_FIELD_NUMBER: _ClassVar[int]
     TIMINGS_FIELD_NUMBER: _ClassVar[int]
+    PART_FIELD_NUMBER: _ClassVar[int]
+    NOTE_FIELD_NUMBER: _ClassVar[int]
     request_id: str
     instance_id: int
     confidence: float
     interface: _types_pb2.GraspInterface
     part_probabilities: _types_pb2.NdArray
     timings: _types_pb2.Timings
-    def __init__(self, request_id: _Optional[str] = ..., instance_id: _Optional[int] = ..., confidence: _Optional[float] = ..., interface: _Optional[_Union[_types_pb2.GraspInterface, _Mapping]] = ..., part_probabilities: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ...) -> None: ...
+    part: str
+    note: str
+    def __init__(self, request_id: _Optional[str] = ..., instance_id: _Optional[int] = ..., confidence: _Optional[float] = ..., interface: _Optional[_Union[_types_pb2.GraspInterface, _Mapping]] = ..., part_probabilities: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ..., part: _Optional[str] = ..., note: _Optional[str] = ...) -> None: ...

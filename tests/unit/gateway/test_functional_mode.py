@@ -1,0 +1,162 @@
+"""Mode functional in the gateway: perception -> reasoner -> grounding -> base policy, with
+backends that record what they were asked (the composition, not the models, is under test)."""
+
+from __future__ import annotations
+
+import asyncio
+from types import SimpleNamespace
+
+import grpc
+import numpy as np
+import pytest
+
+from adavlg.codecs import InvalidArgumentError, to_ndarray
+from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, reasoner_pb2, types_pb2
+from services.gateway.orchestrator import GraspPlanner
+
+
+class _Unimplemented(grpc.aio.AioRpcError):
+    def __init__(self) -> None:
+        super().__init__(grpc.StatusCode.UNIMPLEMENTED, grpc.aio.Metadata(),
+                         grpc.aio.Metadata(), "no model")
+
+
+def _cloud(n: int, inst: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(inst)
+    return rng.normal(size=(n, 3)).astype(np.float32) * 0.02 + [0.1 * inst, 0, 0.05], \
+        np.full(n, inst, np.int32)
+
+
+class _Perception:
+    def __init__(self) -> None:
+        self.ground_requests: list[perception_pb2.GroundRequest] = []
+
+    async def Perceive(self, request, **_):
+        (p1, i1), (p2, i2) = _cloud(50, 1), _cloud(50, 2)
+        points, ids = np.concatenate([p1, p2]), np.concatenate([i1, i2])
+        return perception_pb2.PerceiveResponse(
+            scene_id="s1", points_m=to_ndarray(points), normals=to_ndarray(points * 0 + [0, 0, 1]),
+            instance_ids=to_ndarray(ids), table_z_m=0.0,
+            instances=[perception_pb2.SceneInstance(instance_id=1, point_count=50, label="mug"),
+                       perception_pb2.SceneInstance(instance_id=2, point_count=50, label="")])
+
+    async def Ground(self, request, **_):
+        self.ground_requests.append(request)
+        resp = perception_pb2.GroundResponse(instance_id=1, confidence=0.8, part="handle")
+        points, _ = _cloud(50, 1)
+        resp.interface.object.points_m.CopyFrom(to_ndarray(points))
+        resp.interface.object.instance_id = 1
+        c = resp.interface.cgrs
+        c.contact_points_m.CopyFrom(to_ndarray(points[:3]))
+        return resp
+
+
+class _Reasoner:
+    def __init__(self) -> None:
+        self.requests: list[reasoner_pb2.InferRequest] = []
+
+    async def Infer(self, request, **_):
+        self.requests.append(request)
+        return reasoner_pb2.InferResponse(
+            target_object="mug", functional_part="handle", grasp_types=["Ring", "Tripod"],
+            confidence=0.9, steps=[reasoner_pb2.ReasoningStep(name=n, answer="x")
+                                   for n in ("task_intent", "target_object", "functional_part",
+                                             "grasp_requirements", "grasp_types")])
+
+
+class _Mapper:
+    """Grasps from its ``succeed_at``-th call on (1 = always); records every MapRequest."""
+
+    def __init__(self, succeed_at: int = 1) -> None:
+        self.succeed_at = succeed_at
+        self.requests: list[mapper_pb2.MapRequest] = []
+
+    async def GetHand(self, request, **_):
+        return mapper_pb2.GetHandResponse()
+
+    async def Map(self, request, **_):
+        self.requests.append(request)
+        if len(self.requests) < self.succeed_at:
+            return mapper_pb2.MapResponse()
+        return mapper_pb2.MapResponse(grasps=[types_pb2.HandGrasp(hand="allegro",
+                                                                  grasp_type="Ring", score=0.7)])
+
+
+class _Scorer:
+    async def Score(self, request, **_):
+        raise _Unimplemented()
+
+
+def _plan(mapper: _Mapper, **fields) -> tuple[grasp_pb2.PlanGraspResponse, SimpleNamespace]:
+    backends = SimpleNamespace(perception=_Perception(), reasoner=_Reasoner(), mapper=mapper,
+                               scorer=_Scorer())
+    planner = GraspPlanner(backends)  # type: ignore[arg-type]
+    request = grasp_pb2.PlanGraspRequest(hand="allegro", mode=grasp_pb2.GRASP_MODE_FUNCTIONAL,
+                                         views=[types_pb2.CameraView()], **fields)
+    return asyncio.run(planner.plan(request)), backends
+
+
+def test_the_instruction_decides_object_part_and_types() -> None:
+    response, b = _plan(_Mapper(), instruction="grasp the mug to pour water")
+    infer = b.reasoner.requests[0]
+    assert infer.instruction == "grasp the mug to pour water" and infer.hand == "allegro"
+    assert list(infer.object_candidates) == ["mug"]  # perception's labels, unlabeled dropped
+    ground = b.perception.ground_requests[0]
+    assert (ground.scene_id, ground.object_phrase, ground.part_phrase) == ("s1", "mug", "handle")
+    assert list(b.mapper.requests[0].interface.grasp_types) == ["Ring", "Tripod"]
+    t = response.target
+    assert (t.instance_id, t.object, t.functional_part) == (1, "mug", "handle")
+    assert [s.name for s in t.steps][:5] == ["task_intent", "target_object", "functional_part",
+                                             "grasp_requirements", "grasp_types"]
+    assert t.confidence == pytest.approx(0.8)
+    assert {"perception", "reasoner", "grounding", "mapper"} <= set(response.timings.stage_ms)
+    assert response.mode == grasp_pb2.GRASP_MODE_FUNCTIONAL and len(response.grasps) == 1
+
+
+def test_client_types_restrict_the_inferred_ones() -> None:
+    _, b = _plan(_Mapper(), instruction="pour with the mug",
+                 constraints=types_pb2.GraspConstraints(grasp_types=["Tripod", "Lateral"]))
+    assert list(b.mapper.requests[0].interface.grasp_types) == ["Tripod"]
+
+
+def test_no_grasp_of_the_inferred_types_falls_back_and_says_so() -> None:
+    response, b = _plan(_Mapper(succeed_at=2), instruction="grasp the mug to pour water")
+    assert [list(r.interface.grasp_types) for r in b.mapper.requests] == [["Ring", "Tripod"], []]
+    assert len(response.grasps) == 1
+    assert response.target.steps[-1].name == "grounding"
+    assert response.target.steps[-1].answer == ("no executable grasp of Ring, Tripod on the "
+                                                "handle; planned with every allowed type on "
+                                                "the part")
+    assert list(response.target.grasp_types) == []  # every type of the hand was used
+    assert "mapper.attempt_1" in response.timings.stage_ms
+
+
+def test_nothing_on_the_part_plans_on_the_whole_object() -> None:
+    response, b = _plan(_Mapper(succeed_at=3), instruction="grasp the mug to pour water")
+    part, whole = b.mapper.requests[0].interface, b.mapper.requests[2].interface
+    assert len(part.cgrs.contact_points_m.shape) and part.cgrs.contact_points_m.shape[0] == 3
+    assert list(whole.grasp_types) == ["Ring", "Tripod"]
+    assert whole.object.instance_id == 1  # the grounded object, all of its scene CGRs
+    assert "anywhere on the object" in response.target.steps[-1].answer
+
+
+def test_no_grasp_anywhere_says_why() -> None:
+    response, b = _plan(_Mapper(succeed_at=99), instruction="grasp the mug to pour water")
+    assert len(b.mapper.requests) == 4 and not response.grasps
+    assert response.empty_reason.startswith("on the mug (instance 1)")
+
+
+def test_a_client_target_overrides_the_phrase() -> None:
+    _, b = _plan(_Mapper(), instruction="grasp the mug",
+                 target=types_pb2.TargetSelector(instance_id=2))
+    assert b.perception.ground_requests[0].target.instance_id == 2
+
+
+@pytest.mark.parametrize(("fields", "field"), [
+    ({"instruction": "  "}, "instruction"),
+    ({"instruction": "x" * 2001}, "instruction"),
+])
+def test_a_bad_instruction_is_refused_naming_it(fields, field) -> None:
+    with pytest.raises(InvalidArgumentError) as err:
+        _plan(_Mapper(), **fields)
+    assert err.value.violations[0].field == field
