@@ -146,6 +146,9 @@ def run_language_bench(client: GraspClient, hand: str, split: str, scenes: int, 
                 scene = scene or generator.generate(LEVEL, s)
                 if index >= len(scene.objects) or scene.objects[index].spec.kind == RANDOM_URDF:
                     continue  # unnamed objects (random meshes) get no instruction
+                kind = scene.objects[index].spec.kind
+                if sum(o.spec.kind == kind for o in scene.objects) > 1:
+                    continue  # "the cup" of two cups names neither
                 try:
                     rec = run_trial(client, asset, split, s, index, scene)
                 except AdavlgError as exc:

@@ -27,6 +27,7 @@ from services.runtime.errors import (
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
 
 MAX_INSTRUCTION_CHARS = 2_000
+STABLE_BETA = 0.5  # the scorer's threshold: a grasp above it is predicted to hold
 
 
 # Robust re-ranking defaults (see GraspPlanner): off until validation clutter says otherwise
@@ -229,22 +230,36 @@ class GraspPlanner:
             attempts.append((whole, types, "the inferred types anywhere on the object"))
             if types != allowed:
                 attempts.append((whole, allowed, "every allowed type anywhere on the object"))
+        # The first attempt whose best grasp the scorer predicts stable (beta > 0.5) is
+        # planned; none: the first that has grasps at all. Without a scorer, the first with
+        # grasps. What each skipped attempt lacked is said in a step.
         tried: dict[str, float] = {}
-        how = ""
+        lacked: list[str] = []
+        first_with_grasps = None
+        chosen = None
         for k, (iface, grasp_types, plan_how) in enumerate(attempts):
-            how = plan_how
             iface.grasp_types[:] = grasp_types
             response, stats = await self._base_policy(request, iface, scene.points_m,
                                                       scene.table_z_m, deadline, objects)
-            if response.grasps or k == len(attempts) - 1:
+            plan = (k, response, stats, iface, plan_how)
+            if response.grasps and first_with_grasps is None:
+                first_with_grasps = plan
+            scored = response.ranking in (types_pb2.RANKING_SCORER,
+                                          types_pb2.RANKING_SCORER_TYPE_PRIOR)
+            best_beta = max((g.score for g in response.grasps), default=0.0)
+            if response.grasps and (not scored or best_beta > STABLE_BETA):
+                chosen = plan
                 break
+            lacked.append(f"none predicted stable (best beta {best_beta:.2f})"
+                          if response.grasps else "no executable grasp")
             for name, ms in response.timings.stage_ms.items():
                 tried[f"{name}.attempt_{k + 1}"] = ms
+        k, response, stats, iface, how = chosen or first_with_grasps or plan
         response.timings.stage_ms.update(tried)
         fallback = ""
         if k > 0:
-            fallback = (f"no executable grasp of {', '.join(types) or 'any type'} on the "
-                        f"{part_name or 'object'}; planned with {how}")
+            fallback = (f"{', '.join(types) or 'any type'} on the {part_name or 'object'}: "
+                        f"{lacked[0]}; planned with {how}")
         response.scene_id = scene.scene_id
         target = response.target
         target.instance_id = grounded.instance_id

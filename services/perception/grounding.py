@@ -221,7 +221,7 @@ MIN_PART_POINTS = 20  # fewer points on a part: no CGRs are sampled on it alone
 PART_CGR_OPTIONS = CgrOptions()  # its width window
 PART_SLICE_M = 0.01
 PART_CGR_PROBABILITY = 0.5
-PART_APPROACH_TILTS_DEG = (0.0, -45.0, 45.0, -90.0, 90.0)
+PART_APPROACH_TILTS_DEG = (0.0, -45.0, 45.0)
 MIN_FUNCTIONAL_CGRS = 8  # none on the part: the MIN_FUNCTIONAL_CGRS nearest to it are kept
 _FILLER = frozenset(["the", "a", "an", "this", "that", "my", "your", "object", "thing", "one"])
 
@@ -328,8 +328,14 @@ def sample_part_cgrs(points_m: np.ndarray, part_rows: np.ndarray, instance_rows:
     # about the baseline, the straight one most probable.
     other = np.cross(baseline, first)
     tilts = np.radians(np.asarray(PART_APPROACH_TILTS_DEG))
-    approach = (np.cos(tilts)[None, :, None] * first[:, None] +
-                np.sin(tilts)[None, :, None] * other[:, None]).reshape(-1, 3)
+    around = (np.cos(tilts)[None, :, None] * first[:, None] +
+              np.sin(tilts)[None, :, None] * other[:, None])  # [m, T, 3]
+    # and from above: "down" in the plane perpendicular to the baseline (table-top parts)
+    down = np.array([0.0, 0.0, -1.0]) + baseline[:, 2:3] * baseline  # minus (down . b) b
+    down_norm = np.linalg.norm(down, axis=1, keepdims=True)
+    down = np.where(down_norm > 0.3, down / np.maximum(down_norm, 1e-9), first)
+    approach = np.concatenate([around, down[:, None]], axis=1).reshape(-1, 3)
+    tilts = np.append(tilts, 0.0)
     reps = len(tilts)
     contact = np.repeat(mid - 0.5 * w[:, None] * baseline, reps, axis=0)
     # the contact's nearest part point stands for it (u_fun, the viewer)

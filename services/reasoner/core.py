@@ -211,6 +211,17 @@ def _target_object(instruction: str, task: str, candidates: Sequence[str], ex: _
     places and tools, "pour the milk from the mug into the pan"); else the candidate most like
     the objects of the examples most like the instruction and of the inferred task."""
     tokens = stems(instruction)
+    # Known object names in the instruction, by the same rule; a part name ("lid") only when
+    # nothing else is named, longer names first at the same place ("kitchen knife").
+    named = [(o, at) for o in sorted({e.object for e in ex.entries})
+             if (at := _contains(tokens, stems(o))) >= 0]
+    hit = ""
+    if named:
+        def rank(item: tuple[str, int]) -> tuple[bool, bool, int, int]:
+            o, at = item
+            return (stem(o) in parts, not any(t in _TOOL_CUES for t in tokens[max(0, at - 2):at]),
+                    at, -len(stems(o)))
+        hit = min(named, key=rank)[0]
     if candidates:
         cands = [" ".join(c.split()).lower() for c in candidates]
         at = np.array([_mention_at(c, tokens) for c in cands])
@@ -221,6 +232,8 @@ def _target_object(instruction: str, task: str, candidates: Sequence[str], ex: _
                        if any(t in _TOOL_CUES for t in tokens[max(0, at[k] - 2):at[k]])]
             k = as_tool[0] if as_tool else int(np.flatnonzero(at >= 0)[np.argmin(at[at >= 0])])
             return cands[k], Step("target_object", cands[k], (), 0.95)
+        if hit:  # named, though perception did not recognise it: grounding looks for it
+            return hit, Step("target_object", hit, (), 0.6)
         vecs = store.embed(cands)
         top, weights = _instruction_weights(ex, instruction_vec)
         objs = store.embed([ex.entries[i].object for i in top])
@@ -235,17 +248,6 @@ def _target_object(instruction: str, task: str, candidates: Sequence[str], ex: _
         evidence = (ex.ids[top[int(np.argmax(objs @ vecs[k]))]],)
         return cands[k], Step("target_object", cands[k], evidence,
                               round(float(np.clip(0.4 + 2 * margin, 0.0, 0.85)), 3))
-    # Known object names in the instruction, by the same rule; a part name ("lid") only when
-    # nothing else is named, longer names first at the same place ("kitchen knife").
-    named = [(o, at) for o in sorted({e.object for e in ex.entries})
-             if (at := _contains(tokens, stems(o))) >= 0]
-    hit = ""
-    if named:
-        def rank(item: tuple[str, int]) -> tuple[bool, bool, int, int]:
-            o, at = item
-            return (stem(o) in parts, not any(t in _TOOL_CUES for t in tokens[max(0, at - 2):at]),
-                    at, -len(stems(o)))
-        hit = min(named, key=rank)[0]
     phrase = hit or _object_phrase(instruction, parts)
     if phrase:
         return phrase, Step("target_object", phrase, (), 0.9 if hit else 0.7)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from adavlg.codecs import InvalidArgumentError, to_ndarray
-from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, reasoner_pb2, types_pb2
+from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, reasoner_pb2, scorer_pb2, types_pb2
 from services.gateway.orchestrator import GraspPlanner
 
 
@@ -83,13 +83,24 @@ class _Mapper:
 
 
 class _Scorer:
+    """No model, or betas given per call (one grasp per plan here)."""
+
+    def __init__(self, betas: list[float] | None = None) -> None:
+        self.betas = betas
+
     async def Score(self, request, **_):
-        raise _Unimplemented()
+        if self.betas is None:
+            raise _Unimplemented()
+        beta = self.betas.pop(0)
+        return scorer_pb2.ScoreResponse(stability=to_ndarray(np.array([beta], np.float32)),
+                                        contact_counts=to_ndarray(np.array([3], np.int32)),
+                                        model_version="fake.pt@0")
 
 
-def _plan(mapper: _Mapper, **fields) -> tuple[grasp_pb2.PlanGraspResponse, SimpleNamespace]:
+def _plan(mapper: _Mapper, scorer: _Scorer | None = None,
+          **fields) -> tuple[grasp_pb2.PlanGraspResponse, SimpleNamespace]:
     backends = SimpleNamespace(perception=_Perception(), reasoner=_Reasoner(), mapper=mapper,
-                               scorer=_Scorer())
+                               scorer=scorer or _Scorer())
     planner = GraspPlanner(backends)  # type: ignore[arg-type]
     request = grasp_pb2.PlanGraspRequest(hand="allegro", mode=grasp_pb2.GRASP_MODE_FUNCTIONAL,
                                          views=[types_pb2.CameraView()], **fields)
@@ -124,8 +135,8 @@ def test_no_grasp_of_the_inferred_types_falls_back_and_says_so() -> None:
     assert [list(r.interface.grasp_types) for r in b.mapper.requests] == [["Ring", "Tripod"], []]
     assert len(response.grasps) == 1
     assert response.target.steps[-1].name == "grounding"
-    assert response.target.steps[-1].answer == ("no executable grasp of Ring, Tripod on the "
-                                                "handle; planned with every allowed type on "
+    assert response.target.steps[-1].answer == ("Ring, Tripod on the handle: no executable "
+                                                "grasp; planned with every allowed type on "
                                                 "the part")
     assert list(response.target.grasp_types) == []  # every type of the hand was used
     assert "mapper.attempt_1" in response.timings.stage_ms
@@ -160,3 +171,21 @@ def test_a_bad_instruction_is_refused_naming_it(fields, field) -> None:
     with pytest.raises(InvalidArgumentError) as err:
         _plan(_Mapper(), **fields)
     assert err.value.violations[0].field == field
+
+
+def test_a_part_grasp_predicted_to_drop_gives_way_to_a_stable_one() -> None:
+    # attempts: part/inferred 0.2, part/all 0.3, object/inferred 0.9 -> the third is planned
+    response, b = _plan(_Mapper(), _Scorer([0.2, 0.3, 0.9]),
+                        instruction="grasp the mug to pour water")
+    assert len(b.mapper.requests) == 3
+    assert response.grasps[0].score == pytest.approx(0.9)
+    assert response.target.steps[-1].answer.startswith(
+        "Ring, Tripod on the handle: none predicted stable (best beta 0.20)")
+
+
+def test_when_nothing_is_stable_the_functional_plan_stays() -> None:
+    response, b = _plan(_Mapper(), _Scorer([0.2, 0.3, 0.1, 0.1]),
+                        instruction="grasp the mug to pour water")
+    assert len(b.mapper.requests) == 4
+    assert response.grasps[0].score == pytest.approx(0.2)  # the first attempt's
+    assert all(s.name != "grounding" for s in response.target.steps)

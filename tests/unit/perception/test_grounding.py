@@ -12,6 +12,7 @@ from services.embedding import default_embedder
 from services.perception.grounding import (
     CATEGORIES,
     FEATURES,
+    PART_APPROACH_TILTS_DEG,
     PARTS,
     GroundingNet,
     InstanceReading,
@@ -108,7 +109,10 @@ def test_cgrs_are_sampled_across_a_thin_part(embed) -> None:
     c = g.part_cgrs
     assert len(c) > 10 and (c.point_indices >= 800).all()
     assert np.all((c.widths_m > 0.004) & (c.widths_m < 0.03))  # across the bar, not the mug
-    straight = c.approaches[::5]  # the untilted approach of each pinch points at the body
+    # every CGR is a valid one: unit approach and baseline, perpendicular (the mapper checks)
+    assert np.allclose(np.linalg.norm(c.approaches, axis=1), 1, atol=1e-5)
+    assert np.abs(np.einsum("ij,ij->i", c.approaches, c.baselines)).max() < 1e-5
+    straight = c.approaches[::len(PART_APPROACH_TILTS_DEG) + 1]  # untilted: toward the body
     assert (straight[:, 0] < -0.5).mean() > 0.5
 
 
