@@ -232,8 +232,6 @@ def _target_object(instruction: str, task: str, candidates: Sequence[str], ex: _
                        if any(t in _TOOL_CUES for t in tokens[max(0, at[k] - 2):at[k]])]
             k = as_tool[0] if as_tool else int(np.flatnonzero(at >= 0)[np.argmin(at[at >= 0])])
             return cands[k], Step("target_object", cands[k], (), 0.95)
-        if hit:  # named, though perception did not recognise it: grounding looks for it
-            return hit, Step("target_object", hit, (), 0.6)
         vecs = store.embed(cands)
         top, weights = _instruction_weights(ex, instruction_vec)
         objs = store.embed([ex.entries[i].object for i in top])

@@ -56,3 +56,4 @@ def test_grasp_types_are_only_the_hands_own(minilm_store: KnowledgeStore,
     assert r.grasp_types and set(r.grasp_types) <= set(dh3_types.names)
     empty = HandTypes("nothing", (), ())
     assert infer_retrieval("give me the apple", minilm_store, empty).grasp_types == ()
+
