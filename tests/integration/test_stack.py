@@ -8,7 +8,15 @@ import pytest
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha import reflection_pb2, reflection_pb2_grpc
 
-from adavlg.v1 import mapper_pb2, mapper_pb2_grpc, perception_pb2, perception_pb2_grpc, types_pb2
+from adavlg.v1 import (
+    mapper_pb2,
+    mapper_pb2_grpc,
+    perception_pb2,
+    perception_pb2_grpc,
+    tracker_pb2,
+    tracker_pb2_grpc,
+    types_pb2,
+)
 from services.runtime.config import GRPC_SERVICE_NAMES, SERVICE_NAMES
 from services.runtime.errors import violations_from_rpc_error
 from tests.conftest import Stack
@@ -42,12 +50,26 @@ def test_readyz_is_200_with_every_backend(stack: Stack) -> None:
 
 
 def test_later_capability_is_unimplemented_with_a_reason(stack: Stack) -> None:
+    with grpc.insecure_channel(stack.grpc_target("tracker")) as ch:
+        stub = tracker_pb2_grpc.TrackerServiceStub(ch)
+        with pytest.raises(grpc.RpcError) as err:
+            list(stub.Track(iter([tracker_pb2.TrackRequest()]), timeout=5))
+    assert err.value.code() == grpc.StatusCode.UNIMPLEMENTED
+    assert "temporal prior" in err.value.details()
+
+
+def test_ground_names_a_missing_or_expired_scene(stack: Stack) -> None:
     with grpc.insecure_channel(stack.grpc_target("perception")) as ch:
         stub = perception_pb2_grpc.PerceptionServiceStub(ch)
         with pytest.raises(grpc.RpcError) as err:
             stub.Ground(perception_pb2.GroundRequest(object_phrase="the mug"), timeout=5)
-    assert err.value.code() == grpc.StatusCode.UNIMPLEMENTED
-    assert "cognitive prior" in err.value.details()
+        assert err.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+        assert [v.field for v in violations_from_rpc_error(err.value)] == ["scene_id"]
+        with pytest.raises(grpc.RpcError) as err:
+            stub.Ground(perception_pb2.GroundRequest(scene_id="gone", object_phrase="the mug"),
+                        timeout=5)
+    assert err.value.code() == grpc.StatusCode.NOT_FOUND
+    assert "perceive again" in err.value.details()
 
 
 def _map_request(points: types_pb2.NdArray) -> mapper_pb2.MapRequest:
