@@ -265,7 +265,7 @@ class GraspPlanner:
         target.instance_id = grounded.instance_id
         target.object = inferred.target_object
         target.functional_part = grounded.part or inferred.functional_part
-        target.grasp_types[:] = list(iface.grasp_types)  # the types the plan was made with
+        target.grasp_types[:] = types  # as inferred (the steps say when a plan used others)
         target.steps.extend(inferred.steps)
         if grounded.note or fallback:
             target.steps.add(name="grounding", answer="; ".join(

@@ -138,7 +138,7 @@ def test_no_grasp_of_the_inferred_types_falls_back_and_says_so() -> None:
     assert response.target.steps[-1].answer == ("Ring, Tripod on the handle: no executable "
                                                 "grasp; planned with every allowed type on "
                                                 "the part")
-    assert list(response.target.grasp_types) == []  # every type of the hand was used
+    assert list(response.target.grasp_types) == ["Ring", "Tripod"]  # inferred, though unused
     assert "mapper.attempt_1" in response.timings.stage_ms
 
 
