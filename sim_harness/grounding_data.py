@@ -36,8 +36,9 @@ from sim_harness.scenes import GeneratorSettings, SceneGenerator, load_scene_wor
 SCENES_PER_SHARD = 10
 ROOT = Path("data/grounding")
 # Scene seeds of this data (train and validation both draw from 0-999,999 with their own
-# objects); offset from the clutter benchmark's seeds.
-FIRST_SEED = 500_000
+# objects; held-out scenes, for the final report only, from 1,000,000 up); offset from the
+# clutter benchmark's seeds.
+FIRST_SEED = {"train": 500_000, "validation": 500_000, "heldout": 1_500_000}
 LEVELS = ("loose", "random", "dense")
 MIN_PURITY = 0.8  # an instance whose points are mostly one object is labelled with it
 MAX_POINTS_KEPT = SUPPORT_POINTS  # stored per instance: the density shape features assume
@@ -107,8 +108,8 @@ def write_shard(split: str, shard: int, root: Path,
         return shard, -1
     path.parent.mkdir(parents=True, exist_ok=True)
     records = []
-    for seed in range(FIRST_SEED + shard * scenes_per_shard,
-                      FIRST_SEED + (shard + 1) * scenes_per_shard):
+    first = FIRST_SEED[split]
+    for seed in range(first + shard * scenes_per_shard, first + (shard + 1) * scenes_per_shard):
         records += scene_records(split, seed)
     counts = np.array([len(r["features"]) for r in records], np.int64)
     tmp = path.with_suffix(".tmp.npz")
@@ -146,7 +147,8 @@ def _work(job: tuple[str, int, str]) -> tuple[int, int]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--split", required=True, choices=["train", "validation"])
+    parser.add_argument("--split", required=True, choices=["train", "validation", "heldout"],
+                        help="heldout: for `grounding_train --evaluate heldout` only")
     parser.add_argument("--scenes", type=int, required=True)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--root", default=str(ROOT))

@@ -127,8 +127,30 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--width", type=int, default=64)
     parser.add_argument("--root", default=str(ROOT))
     parser.add_argument("--out", default=str(SERVED_WEIGHTS))
+    parser.add_argument("--evaluate", choices=["validation", "heldout"], default=None,
+                        help="no training: the figures of the model at --out on a split's "
+                             "shards, written to docs/results/grounding_<split>.json")
     args = parser.parse_args(argv)
     torch.set_num_threads(2)
+    if args.evaluate:
+        import json
+
+        from services.perception.grounding import load_model
+
+        records = load_shards(args.evaluate, Path(args.root))
+        if not records:
+            raise SystemExit(f"no {args.evaluate} shards under {args.root}")
+        figures = evaluate(load_model(Path(args.out)), records)
+        out = Path(f"docs/results/grounding_{args.evaluate}.json")
+        out.write_text(json.dumps({"model": args.out, "split": args.evaluate,
+                                   "scenes": len({r["seed"] for r in records}),
+                                   "command": " ".join(["python -m services.perception."
+                                                        "grounding_train", *sys.argv[1:]]),
+                                   **figures}, indent=1) + "\n")
+        print(f"{args.evaluate}: category {figures['category_accuracy']:.1%}, part points "
+              f"{figures['part_point_accuracy']:.1%}, part mIoU {figures['part_miou']:.3f} "
+              f"({len(records)} instances) -> {out}")
+        return 0
     train_records = load_shards("train", Path(args.root))
     val_records = load_shards("validation", Path(args.root))
     if not train_records:
