@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ from adavlg.client import AdavlgError, GraspClient
 from sim_harness.cameras import render
 from sim_harness.execution import GraspCommand, HandAsset, execute_grasp
 from sim_harness.geometry import point_mesh_distance
-from sim_harness.loop import stack_down, target_body, views_from_frames
+from sim_harness.loop import append_record, stack_down, target_body, views_from_frames
 from sim_harness.objects import RANDOM_URDF
 from sim_harness.scenes import GeneratorSettings, SceneGenerator, load_scene_world
 
@@ -159,9 +159,7 @@ def run_language_bench(client: GraspClient, hand: str, split: str, scenes: int, 
                     rec = LanguageRecord(hand, split, s, index, kind, "", "no_candidate",
                                          request_id=exc.request_id)
                 if records_path is not None:
-                    records_path.parent.mkdir(parents=True, exist_ok=True)
-                    with records_path.open("a") as f:
-                        f.write(json.dumps(asdict(rec)) + "\n")
+                    append_record(records_path, rec)
             records.append(rec)
             wins = sum(r.outcome == "success" for r in records)
             print(f"\r  {hand:<9} scene {s - seed + 1:>3}/{scenes}  trials {len(records):>3}  "

@@ -258,6 +258,13 @@ LEGACY_SETTINGS: dict[str, Any] = {"robust_top": 0, "table_skim": "off",
                                    "segmentation": "euclidean", "arm_error_m_deg": [0.0, 0.0]}
 
 
+def append_record(path: Path, record: Any) -> None:
+    """One trial record (a dataclass) as a JSON line: a killed run resumes from the file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as f:
+        f.write(json.dumps(asdict(record)) + "\n")
+
+
 def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, scenes: int,
                       seed: int, mode: str = "cluttered", image_dir: Path | None = None,
                       records_path: Path | None = None, ranking: str | None = None,
@@ -302,9 +309,7 @@ def run_clutter_bench(client: GraspClient, hand: str, split: str, level: str, sc
             rec.scorer_weights = scorer_weights
             rec.settings = settings
             if records_path is not None:
-                records_path.parent.mkdir(parents=True, exist_ok=True)
-                with records_path.open("a") as f:
-                    f.write(json.dumps(asdict(rec)) + "\n")
+                append_record(records_path, rec)
         records.append(rec)
         wins = sum(r.outcome == "success" for r in records)
         print(f"\r  {hand:<9} {level:<7} {i + 1:>3}/{scenes}  success {wins / len(records):6.1%}"

@@ -126,21 +126,9 @@ class GraspPlanner:
         """M_s then the base policy: views -> scene -> target interface -> hand grasps."""
         if not request.views:
             raise InvalidArgumentError.single("views", "mode 'cluttered' needs camera views")
-        checks.check_target(request)
-        await self._check_hand(request.hand, deadline)
-        perceive = perception_pb2.PerceiveRequest(views=request.views)
-        if request.HasField("workspace"):
-            perceive.workspace.CopyFrom(request.workspace)
-        t0 = time.perf_counter()
-        scene = await self.backends.perception.Perceive(perceive, timeout=deadline.remaining(),
-                                                        metadata=self.metadata())
-        perception_ms = (time.perf_counter() - t0) * 1000
+        scene, perception_ms = await self._perceive(request, deadline)
         if scene.empty_reason:
-            response = grasp_pb2.PlanGraspResponse(
-                ranking=types_pb2.RANKING_CGR_PROBABILITY,
-                empty_reason=scene.empty_reason + checks.unmatched_target(request))
-            response.timings.stage_ms["perception"] = perception_ms
-            return response, compose.perceived_snapshot(scene, ())
+            return self._empty_scene(request, scene, perception_ms)
         points = from_ndarray(scene.points_m, "perception.points_m", shape=(None, 3))
         normals = from_ndarray(scene.normals, "perception.normals", shape=(None, 3))
         ids = from_ndarray(scene.instance_ids, "perception.instance_ids")
@@ -161,6 +149,31 @@ class GraspPlanner:
         return response, compose.perceived_snapshot(
             scene, compose.highlighted_instances(targets, response.grasps))
 
+    async def _perceive(self, request: grasp_pb2.PlanGraspRequest, deadline: Deadline,
+                        ) -> tuple[perception_pb2.PerceiveResponse, float]:
+        """The request's views perceived (after what can be refused without perception), and
+        the milliseconds it took."""
+        checks.check_target(request)
+        await self._check_hand(request.hand, deadline)
+        perceive = perception_pb2.PerceiveRequest(views=request.views)
+        if request.HasField("workspace"):
+            perceive.workspace.CopyFrom(request.workspace)
+        t0 = time.perf_counter()
+        scene = await self.backends.perception.Perceive(perceive, timeout=deadline.remaining(),
+                                                        metadata=self.metadata())
+        return scene, (time.perf_counter() - t0) * 1000
+
+    @staticmethod
+    def _empty_scene(request: grasp_pb2.PlanGraspRequest,
+                     scene: perception_pb2.PerceiveResponse, perception_ms: float,
+                     ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
+        """The answer when perception found nothing to grasp (it says why)."""
+        response = grasp_pb2.PlanGraspResponse(
+            ranking=types_pb2.RANKING_CGR_PROBABILITY,
+            empty_reason=scene.empty_reason + checks.unmatched_target(request))
+        response.timings.stage_ms["perception"] = perception_ms
+        return response, compose.perceived_snapshot(scene, ())
+
     async def _functional(self, request: grasp_pb2.PlanGraspRequest, deadline: Deadline,
                           ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
         """M_c o M_s then the base policy: views -> scene -> reasoner (object, part, types)
@@ -174,21 +187,10 @@ class GraspPlanner:
         if len(instruction) > MAX_INSTRUCTION_CHARS:
             raise InvalidArgumentError.single("instruction",
                                               f"longer than {MAX_INSTRUCTION_CHARS} characters")
-        checks.check_target(request)
-        await self._check_hand(request.hand, deadline)
-        perceive = perception_pb2.PerceiveRequest(views=request.views)
-        if request.HasField("workspace"):
-            perceive.workspace.CopyFrom(request.workspace)
-        t0 = time.perf_counter()
-        scene = await self.backends.perception.Perceive(perceive, timeout=deadline.remaining(),
-                                                        metadata=self.metadata())
-        stage_ms = {"perception": (time.perf_counter() - t0) * 1000}
+        scene, perception_ms = await self._perceive(request, deadline)
         if scene.empty_reason:
-            response = grasp_pb2.PlanGraspResponse(
-                ranking=types_pb2.RANKING_CGR_PROBABILITY,
-                empty_reason=scene.empty_reason + checks.unmatched_target(request))
-            response.timings.stage_ms.update(stage_ms)
-            return response, compose.perceived_snapshot(scene, ())
+            return self._empty_scene(request, scene, perception_ms)
+        stage_ms = {"perception": perception_ms}
         labels = sorted({i.label for i in scene.instances if i.label})
         t0 = time.perf_counter()
         inferred = await self.backends.reasoner.Infer(

@@ -11,6 +11,7 @@ open-vocabulary segmenter, replace the network behind the same interface.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from collections.abc import Callable
@@ -244,15 +245,20 @@ def _softmax(x: np.ndarray, temperature: float) -> np.ndarray:
     return z / z.sum()
 
 
+@functools.lru_cache(maxsize=8)
+def name_vectors(embed: Embed, names: tuple[str, ...]) -> np.ndarray:
+    """The fixed category and part names, embedded once per embedder (not per request)."""
+    return embed(list(names))
+
+
 def phrase_categories(phrase: str, embed: Embed) -> np.ndarray | None:
     """p(category | phrase) over CATEGORIES by MiniLM similarity; None when the phrase names
     no known category (its best similarity is below MIN_CATEGORY_SIMILARITY)."""
     words = [w for w in phrase.lower().split() if w not in COLOURS and w not in _FILLER]
     if not words:
         return None
-    names = [CATEGORY_PHRASES.get(c, c) for c in CATEGORIES]
-    vecs = embed([" ".join(words), *names])
-    sims = vecs[1:] @ vecs[0]
+    names = tuple(CATEGORY_PHRASES.get(c, c) for c in CATEGORIES)
+    sims = name_vectors(embed, names) @ embed([" ".join(words)])[0]
     sims[CATEGORIES.index("other")] = -1.0  # never named: it is what unnamed objects are
     if sims.max() < MIN_CATEGORY_SIMILARITY:
         return None
@@ -268,8 +274,7 @@ def phrase_part(phrase: str, embed: Embed) -> str:
     for w in words:
         if w in PARTS:
             return w
-    vecs = embed([text, *PARTS])
-    sims = vecs[1:] @ vecs[0]
+    sims = name_vectors(embed, PARTS) @ embed([text])[0]
     return PARTS[int(np.argmax(sims))] if sims.max() >= MIN_PART_SIMILARITY else ""
 
 

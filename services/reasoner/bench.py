@@ -50,7 +50,8 @@ def nearest_example(store: KnowledgeStore) -> Answer:
             if named:
                 target = named[0]
             else:
-                sims = store.embed([c.lower() for c in candidates]) @ store.embed([e.object])[0]
+                sims = (store.embed_query([c.lower() for c in candidates])
+                        @ store.embed([e.object])[0])
                 target = candidates[int(np.argmax(sims))].lower()
         types: tuple[str, ...] = (e.grasp_type,)
         if hand is not None:

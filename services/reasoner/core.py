@@ -232,7 +232,7 @@ def _target_object(instruction: str, task: str, candidates: Sequence[str], ex: _
                        if any(t in _TOOL_CUES for t in tokens[max(0, at[k] - 2):at[k]])]
             k = as_tool[0] if as_tool else int(np.flatnonzero(at >= 0)[np.argmin(at[at >= 0])])
             return cands[k], Step("target_object", cands[k], (), 0.95)
-        vecs = store.embed(cands)
+        vecs = store.embed_query(cands)
         top, weights = _instruction_weights(ex, instruction_vec)
         objs = store.embed([ex.entries[i].object for i in top])
         like_examples = (vecs @ objs.T) @ weights  # [C]
@@ -305,12 +305,13 @@ def infer_retrieval(instruction: str, store: KnowledgeStore, hand: HandTypes | N
     object_span = frozenset(  # token positions where an object is named
         k for o in {*object_candidates, *(e.object for e in ex.entries)}
         if (at := _contains(tokens, stems(o))) >= 0 for k in range(at, at + len(stems(o))))
-    instruction_vec = store.embed([instruction])[0]
+    instruction_vec = store.embed_query([instruction])[0]
     task, s_task = _task_intent(instruction, ex, store, instruction_vec, object_span)
     target, s_obj = _target_object(instruction, task, object_candidates, ex, store,
                                    instruction_vec, parts)
 
-    top, weights = _example_weights(store.embed([target])[0], task, instruction_vec, ex, store)
+    top, weights = _example_weights(store.embed_query([target])[0], task, instruction_vec, ex,
+                                    store)
     explicit = _explicit_part(instruction, target, parts)
     part_votes: dict[str, float] = {}
     for i, w in zip(top, weights, strict=True):

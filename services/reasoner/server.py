@@ -24,6 +24,7 @@ from services.reasoner.store import (
     GraspTypeEntry,
     KnowledgeRecord,
     KnowledgeStore,
+    clean_text,
 )
 from services.runtime.config import ConfigError, env_float, env_str
 from services.runtime.errors import FailedPreconditionError, NotFoundError
@@ -145,22 +146,13 @@ class ReasonerServicer(pb_grpc.ReasonerServiceServicer):
     # -- Infer ---------------------------------------------------------------------------------
     def _infer(self, request: pb.InferRequest) -> pb.InferResponse:
         start = time.perf_counter()
-        instruction = " ".join(request.instruction.split())
-        if not instruction:
-            raise InvalidArgumentError.single("instruction", "must not be empty")
-        if len(instruction) > MAX_INSTRUCTION_CHARS:
-            raise InvalidArgumentError.single("instruction",
-                                              f"longer than {MAX_INSTRUCTION_CHARS} characters")
+        instruction = clean_text(request.instruction, "instruction",
+                                 max_chars=MAX_INSTRUCTION_CHARS)
         if len(request.object_candidates) > MAX_CANDIDATES:
             raise InvalidArgumentError.single("object_candidates",
                                               f"more than {MAX_CANDIDATES} objects")
-        candidates = []
-        for i, c in enumerate(request.object_candidates):
-            c = " ".join(c.split())
-            if not c or len(c) > 200:
-                raise InvalidArgumentError.single(f"object_candidates[{i}]",
-                                                  "must be 1-200 characters")
-            candidates.append(c)
+        candidates = [clean_text(c, f"object_candidates[{i}]", max_chars=200)
+                      for i, c in enumerate(request.object_candidates)]
         if request.backend not in pb.ReasonerBackend.values():
             raise InvalidArgumentError.single(
                 "backend", f"undefined value {request.backend}; one of "
@@ -192,12 +184,7 @@ class ReasonerServicer(pb_grpc.ReasonerServiceServicer):
     # -- knowledge -------------------------------------------------------------------------------
     def _search(self, request: pb.SearchKnowledgeRequest) -> pb.SearchKnowledgeResponse:
         start = time.perf_counter()
-        query = " ".join(request.query.split())
-        if not query:
-            raise InvalidArgumentError.single("query", "must not be empty")
-        if len(query) > MAX_INSTRUCTION_CHARS:
-            raise InvalidArgumentError.single("query",
-                                              f"longer than {MAX_INSTRUCTION_CHARS} characters")
+        query = clean_text(request.query, "query", max_chars=MAX_INSTRUCTION_CHARS)
         if request.kind not in _KIND:
             raise InvalidArgumentError.single("kind", f"undefined value {request.kind}")
         if request.top_k > MAX_TOP_K:

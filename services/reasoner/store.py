@@ -82,12 +82,15 @@ class KnowledgeRecord:
         return self.entry.kind
 
 
-def _clean(text: str, where: str, required: bool = True) -> str:
+def clean_text(text: str, where: str, required: bool = True,
+               max_chars: int = MAX_TEXT_CHARS) -> str:
+    """``text`` with whitespace runs collapsed; InvalidArgumentError naming ``where`` when it is
+    empty (and ``required``) or longer than ``max_chars``."""
     text = " ".join(str(text).split())
     if required and not text:
         raise InvalidArgumentError.single(where, "must not be empty")
-    if len(text) > MAX_TEXT_CHARS:
-        raise InvalidArgumentError.single(where, f"longer than {MAX_TEXT_CHARS} characters")
+    if len(text) > max_chars:
+        raise InvalidArgumentError.single(where, f"longer than {max_chars} characters")
     return text
 
 
@@ -95,7 +98,7 @@ def _clean_list(items: Iterable[str], where: str) -> tuple[str, ...]:
     items = list(items)
     if len(items) > MAX_LIST_ITEMS:
         raise InvalidArgumentError.single(where, f"more than {MAX_LIST_ITEMS} items")
-    return tuple(_clean(s, f"{where}[{i}]") for i, s in enumerate(items))
+    return tuple(clean_text(s, f"{where}[{i}]") for i, s in enumerate(items))
 
 
 def checked_entry(entry: Entry, where: str) -> Entry:
@@ -108,23 +111,23 @@ def checked_entry(entry: Entry, where: str) -> Entry:
                 f"{where}.grasp_type", f"'{entry.grasp_type}' is not a Feix grasp type (a name "
                 "such as 'Medium Wrap' or 'Ring', or its number 1-33)")
         return GraspExampleEntry(
-            object=_clean(entry.object, f"{where}.object").lower(),
-            task=_clean(entry.task, f"{where}.task").lower(),
-            functional_part=_clean(entry.functional_part, f"{where}.functional_part").lower(),
+            object=clean_text(entry.object, f"{where}.object").lower(),
+            task=clean_text(entry.task, f"{where}.task").lower(),
+            functional_part=clean_text(entry.functional_part, f"{where}.functional_part").lower(),
             grasp_type=FEIX[feix].name,
-            reason=_clean(entry.reason, f"{where}.reason", required=False))
+            reason=clean_text(entry.reason, f"{where}.reason", required=False))
     if not 0 <= entry.feix_id <= 33:
         raise InvalidArgumentError.single(
             f"{where}.feix_id", f"{entry.feix_id}: must be 1-33, or 0 outside the taxonomy")
-    name = _clean(entry.name, f"{where}.name")
+    name = clean_text(entry.name, f"{where}.name")
     if entry.feix_id and feix_id_of(name) not in (None, entry.feix_id):
         raise InvalidArgumentError.single(
             f"{where}.name", f"'{name}' is Feix type {feix_id_of(name)}, not {entry.feix_id}")
     return GraspTypeEntry(
         name=FEIX[entry.feix_id].name if entry.feix_id else name, feix_id=entry.feix_id,
-        functional_intent=_clean(entry.functional_intent, f"{where}.functional_intent"),
+        functional_intent=clean_text(entry.functional_intent, f"{where}.functional_intent"),
         active_fingers=_clean_list(entry.active_fingers, f"{where}.active_fingers"),
-        contact_constraints=_clean(entry.contact_constraints, f"{where}.contact_constraints",
+        contact_constraints=clean_text(entry.contact_constraints, f"{where}.contact_constraints",
                                    required=False),
         use_cases=_clean_list(entry.use_cases, f"{where}.use_cases"))
 
@@ -221,8 +224,14 @@ class KnowledgeStore:
         rows = self._db.execute("SELECT id, body FROM records ORDER BY seq").fetchall()
         return [KnowledgeRecord(i, _entry_from_json(b), False) for i, b in rows]
 
-    def embed(self, texts: Sequence[str]) -> np.ndarray:
-        """Unit vectors of ``texts``, from the cache where it has them."""
+    def embed_query(self, texts: Sequence[str]) -> np.ndarray:
+        """Unit vectors of texts a client sent (instructions, queries, object names): from the
+        cache where it has them, never added to it, so the cache holds only knowledge."""
+        return self.embed(texts, keep=False)
+
+    def embed(self, texts: Sequence[str], keep: bool = True) -> np.ndarray:
+        """Unit vectors of ``texts``, from the cache where it has them; ``keep``: cache (and
+        persist) the ones it had not."""
         missing = sorted({t for t in texts if t not in self._memory})
         if missing and self._db is not None:
             with self._db_lock:
@@ -234,11 +243,13 @@ class KnowledgeStore:
                             f"({marks})", (self.embedder.name, *chunk)):
                         self._memory[text] = np.frombuffer(blob, np.float32)
             missing = [t for t in missing if t not in self._memory]
+        fresh: dict[str, np.ndarray] = {}
         if missing:
             vectors = self.embedder.encode(missing)
-            for t, v in zip(missing, vectors, strict=True):
-                self._memory[t] = v
-            if self._db is not None:
+            fresh = dict(zip(missing, vectors, strict=True))
+            if keep:
+                self._memory.update(fresh)
+            if keep and self._db is not None:
                 with self._db_lock, self._db:
                     self._db.execute("BEGIN")
                     self._db.executemany("INSERT OR REPLACE INTO embeddings VALUES (?, ?, ?)",
@@ -246,7 +257,7 @@ class KnowledgeStore:
                                           for t, v in zip(missing, vectors, strict=True)])
         if not texts:
             return np.zeros((0, 0), np.float32)
-        return np.stack([self._memory[t] for t in texts])
+        return np.stack([self._memory[t] if t in self._memory else fresh[t] for t in texts])
 
     def _build(self, records: list[KnowledgeRecord]) -> Snapshot:
         vectors = self.embed([r.entry.text() for r in records])
@@ -271,7 +282,7 @@ class KnowledgeStore:
         rows = snap.indices(kind)
         if not len(rows) or top_k <= 0:
             return []
-        sims = snap.text_vectors[rows] @ self.embed([query])[0]
+        sims = snap.text_vectors[rows] @ self.embed_query([query])[0]
         order = np.argsort(-sims, kind="stable")[:top_k]
         return [(snap.records[rows[i]], float(sims[i])) for i in order]
 
