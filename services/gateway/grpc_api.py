@@ -9,8 +9,9 @@ import grpc
 
 from adavlg.v1 import grasp_pb2 as pb
 from adavlg.v1 import grasp_pb2_grpc as pb_grpc
+from services.gateway import tracking
 from services.gateway.replay import PlanRecorder
-from services.runtime.errors import InvalidArgumentError, UnimplementedError
+from services.runtime.errors import InvalidArgumentError
 
 
 class GraspServicer(pb_grpc.GraspServiceServicer):
@@ -36,7 +37,15 @@ class GraspServicer(pb_grpc.GraspServiceServicer):
 
     async def TrackGrasp(self, request_iterator: AsyncIterator[pb.TrackGraspRequest],
                          context: grpc.aio.ServicerContext) -> AsyncIterator[pb.TrackGraspResponse]:
-        raise UnimplementedError(
-            "TrackGrasp (dynamic mode) is not available in this release; it lands with the "
-            "temporal prior (tracker).")
-        yield pb.TrackGraspResponse()  # unreachable; makes this an async generator like the API
+        """Mode dynamic: the plan first, then one update per processed frame
+        (`services.gateway.tracking`); a plan without grasps ends the stream after it."""
+        start = tracking.check_start(await anext(aiter(request_iterator), None))
+        plan, scene = await self.recorder.plan_with_scene(start)
+        yield pb.TrackGraspResponse(request_id=plan.request_id, plan=plan)
+        init = tracking.track_init(start, plan, scene)
+        if init is None:
+            return
+        planner = self.recorder.planner
+        async for update in tracking.relay(planner.backends, init, request_iterator,
+                                           planner.metadata()):
+            yield pb.TrackGraspResponse(request_id=plan.request_id, update=update)

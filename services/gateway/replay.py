@@ -71,10 +71,14 @@ class PlanRecorder:
         self._in_flight: set[asyncio.Future[None]] = set()
 
     async def plan(self, request: grasp_pb2.PlanGraspRequest) -> grasp_pb2.PlanGraspResponse:
+        return (await self.plan_with_scene(request))[0]
+
+    async def plan_with_scene(self, request: grasp_pb2.PlanGraspRequest,
+                              ) -> tuple[grasp_pb2.PlanGraspResponse, SceneSnapshot]:
         response, scene = await self.planner.plan_with_scene(request)
         if self.history is not None:
             self._keep(self.history, request, response, scene)
-        return response
+        return response, scene
 
     def _keep(self, history: PlanHistory, request: grasp_pb2.PlanGraspRequest,
               response: grasp_pb2.PlanGraspResponse, scene: SceneSnapshot) -> None:

@@ -1,26 +1,227 @@
-"""TrackerService servicer. The temporal prior lands in a later issue."""
+"""TrackerService servicer: decode the init and frames, run ``core.Tracker``, encode updates.
+
+Frames are read as they arrive and only the newest waiting one is processed (the others are
+counted as ``dropped_frames``), so a slow frame never makes later updates lag the camera.
+"""
 
 from __future__ import annotations
 
+import asyncio
+import time
 from collections.abc import AsyncIterator
+from dataclasses import dataclass
 
 import grpc
+import numpy as np
+from google.protobuf.timestamp_pb2 import Timestamp
 
+from adavlg.codecs import (
+    InvalidArgumentError,
+    from_ndarray,
+    is_set,
+    matrix_to_pose,
+    poses_to_matrices,
+)
 from adavlg.v1 import tracker_pb2 as pb
 from adavlg.v1 import tracker_pb2_grpc as pb_grpc
-from services.runtime.errors import UnimplementedError
+from adavlg.v1 import types_pb2
+from services.perception.features import Backbone, make_backbone
+from services.perception.views import decode_views
+from services.runtime.config import env_int
+from services.runtime.interceptors import current_request_id
 from services.runtime.server import ServiceDefinition
+from services.tracker.core import (
+    Tracker,
+    TrackerOptions,
+    TrackState,
+    TrackTarget,
+    TrackUpdate,
+    describe,
+    move_grasps,
+    prepare_frame,
+)
+
+MAX_TARGET_POINTS = 200_000
+MAX_GRASPS = 1_000
+_STATE = {TrackState.INITIALIZED: pb.TRACK_STATE_INITIALIZED,
+          TrackState.TRACKING: pb.TRACK_STATE_TRACKING, TrackState.LOST: pb.TRACK_STATE_LOST,
+          TrackState.REACQUIRED: pb.TRACK_STATE_REACQUIRED}
+
+
+def _now() -> Timestamp:
+    ts = Timestamp()
+    ts.GetCurrentTime()
+    return ts
+
+
+def decode_target(init: pb.TrackInit, dim: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """init.target -> points [N, 3] and descriptors [N, dim] (None when not sent)."""
+    if not init.HasField("target") or not is_set(init.target.points_m):
+        field = "init.target.points_m"
+        if init.scene_id:
+            raise InvalidArgumentError.single(field, "required: the tracker is given the "
+                                              "target's points; a scene_id is resolved by the "
+                                              "gateway's TrackGrasp")
+        raise InvalidArgumentError.single(field, "required: the target's points at t = 0")
+    points = from_ndarray(init.target.points_m, "init.target.points_m", dtypes=("float32",),
+                          shape=(None, 3))
+    if not 10 <= len(points) <= MAX_TARGET_POINTS:
+        raise InvalidArgumentError.single("init.target.points_m",
+                                          f"needs 10 to {MAX_TARGET_POINTS} points, "
+                                          f"got {len(points)}")
+    if not is_set(init.target.descriptors):
+        return np.array(points, np.float32), None
+    desc = from_ndarray(init.target.descriptors, "init.target.descriptors", dtypes=("float32",),
+                        shape=(len(points), dim))
+    return np.array(points, np.float32), np.array(desc, np.float32)
+
+
+def decode_grasps(grasps: list[types_pb2.HandGrasp]) -> tuple[np.ndarray, np.ndarray]:
+    """Base and pre-grasp poses [G, 4, 4] of g_0 (the pre-grasp is the base when unset)."""
+    if len(grasps) > MAX_GRASPS:
+        raise InvalidArgumentError.single("init.grasps", f"at most {MAX_GRASPS} grasps")
+    base = poses_to_matrices([g.base_pose for g in grasps], "init.grasps[{}].base_pose")
+    pre = poses_to_matrices([g.pregrasp_pose if g.HasField("pregrasp_pose") else g.base_pose
+                             for g in grasps], "init.grasps[{}].pregrasp_pose")
+    return base, pre
+
+
+@dataclass
+class Session:
+    """One Track stream: the tracker, g_0, and what is needed to answer a frame."""
+
+    tracker: Tracker | None  # None until r_0 is known (no descriptors, no reference views)
+    points_m: np.ndarray
+    grasps: list[types_pb2.HandGrasp]
+    T_base_0: np.ndarray
+    T_pregrasp_0: np.ndarray
+    backbone: Backbone
+    options: TrackerOptions
+    first_stamp_s: float | None = None
+
+    def response(self, seq: int, update: TrackUpdate | None, dropped: int,
+                 frame_ms: float) -> pb.TrackResponse:
+        T = np.eye(4) if update is None else update.T_0_t
+        state = pb.TRACK_STATE_INITIALIZED if update is None else _STATE[update.state]
+        out = pb.TrackResponse(request_id=current_request_id(), seq=seq, state=state,
+                               object_motion=matrix_to_pose(T),
+                               confidence=1.0 if update is None else update.confidence,
+                               dropped_frames=dropped, stamp=_now())
+        base, pre = move_grasps(T, self.T_base_0), move_grasps(T, self.T_pregrasp_0)
+        for g, Tb, Tp in zip(self.grasps, base, pre, strict=True):
+            moved = out.grasps.add()
+            moved.CopyFrom(g)
+            moved.base_pose.CopyFrom(matrix_to_pose(Tb))
+            if g.HasField("pregrasp_pose"):
+                moved.pregrasp_pose.CopyFrom(matrix_to_pose(Tp))
+        if update is not None:
+            out.timings.stage_ms.update(update.stage_ms)
+        out.timings.stage_ms["frame"] = frame_ms
+        return out
+
+    def step(self, frame: pb.TrackFrame, dropped: int, field: str) -> pb.TrackResponse:
+        t0 = time.perf_counter()
+        views = decode_views(list(frame.views), f"{field}.views")
+        stamp_s = (frame.stamp.seconds + frame.stamp.nanos * 1e-9
+                   if frame.HasField("stamp") else time.monotonic())
+        if self.tracker is None:
+            # No r_0 was given: this frame is t = 0 (the client said so by sending none).
+            ref = prepare_frame(views, self.backbone, self.options)
+            self.tracker = Tracker(TrackTarget(self.points_m, describe(self.points_m, ref)),
+                                   self.options)
+            self.tracker.table = ref.table
+            return self.response(frame.seq, None, dropped, (time.perf_counter() - t0) * 1000)
+        update = self.tracker.update(self.tracker.observe(views, self.backbone), stamp_s)
+        return self.response(frame.seq, update, dropped, (time.perf_counter() - t0) * 1000)
 
 
 class TrackerServicer(pb_grpc.TrackerServiceServicer):
+    def __init__(self) -> None:
+        self.backbone: Backbone | None = None
+        self.options = TrackerOptions(iterations=env_int("ADAVLG_TRACKER_ITERATIONS", 30))
+
+    async def load(self) -> None:
+        import torch
+
+        torch.set_num_threads(env_int("ADAVLG_TORCH_THREADS", 1))
+        # The perception service's backbone settings (ADAVLG_PERCEPTION_BACKBONE, _SCALE):
+        # descriptors a client took from Perceive live in the same feature space.
+        self.backbone = await asyncio.to_thread(make_backbone)
+        await asyncio.to_thread(self.backbone, np.zeros((1, 240, 320, 3), np.uint8))
+
+    def _start(self, init: pb.TrackInit) -> Session:
+        assert self.backbone is not None, "load() runs before the first call"
+        points, desc = decode_target(init, self.backbone.dim)
+        base, pre = decode_grasps(list(init.grasps))
+        tracker = None
+        if desc is not None:
+            tracker = Tracker(TrackTarget(points, desc), self.options)
+        elif init.reference_views:
+            views = decode_views(list(init.reference_views), "init.reference_views")
+            ref = prepare_frame(views, self.backbone, self.options)
+            tracker = Tracker(TrackTarget(points, describe(points, ref)), self.options)
+            tracker.table = ref.table
+        return Session(tracker, points, list(init.grasps), base, pre, self.backbone,
+                       self.options)
+
     async def Track(self, request_iterator: AsyncIterator[pb.TrackRequest],
                     context: grpc.aio.ServicerContext) -> AsyncIterator[pb.TrackResponse]:
-        raise UnimplementedError(
-            "Track is not available in this release; it lands with the temporal prior "
-            "(feature-field tracking).")
-        yield pb.TrackResponse()  # unreachable; makes this an async generator like the API
+        first = await anext(aiter(request_iterator), None)
+        if first is None or first.WhichOneof("message") != "init":
+            raise InvalidArgumentError.single("init", "the first message of a Track stream "
+                                              "must be init (the target and its grasps)")
+        session = await asyncio.to_thread(self._start, first.init)
+        yield session.response(0, None, 0, 0.0)
+
+        latest: list[pb.TrackFrame] = []
+        dropped = 0
+        arrived = asyncio.Event()
+        ended = False
+        error: list[BaseException] = []
+
+        async def read() -> None:
+            nonlocal dropped, ended
+            try:
+                index = 1
+                async for req in request_iterator:
+                    if req.WhichOneof("message") != "frame":
+                        raise InvalidArgumentError.single(
+                            f"messages[{index}]", "after init, every message must be a frame")
+                    if latest:
+                        dropped += 1  # superseded before it was processed
+                        latest.clear()
+                    latest.append(req.frame)
+                    index += 1
+                    arrived.set()
+            except BaseException as exc:  # surfaced by the loop below
+                error.append(exc)
+            finally:
+                ended = True
+                arrived.set()
+
+        reader = asyncio.create_task(read())
+        try:
+            while True:
+                await arrived.wait()
+                arrived.clear()
+                if error:
+                    raise error[0]
+                if not latest:
+                    if ended:
+                        return
+                    continue
+                frame = latest.pop()
+                lost, dropped = dropped, 0
+                yield await asyncio.to_thread(session.step, frame, lost,
+                                              f"frame(seq={frame.seq})")
+                if latest or ended:
+                    arrived.set()
+        finally:
+            reader.cancel()
 
 
 def definition() -> ServiceDefinition:
-    return ServiceDefinition("tracker", TrackerServicer(),
-                             pb_grpc.add_TrackerServiceServicer_to_server)
+    servicer = TrackerServicer()
+    return ServiceDefinition("tracker", servicer, pb_grpc.add_TrackerServiceServicer_to_server,
+                             load=servicer.load)
+

@@ -49,13 +49,20 @@ def test_readyz_is_200_with_every_backend(stack: Stack) -> None:
     assert set(resp.json()["backends"].values()) == {"SERVING"}
 
 
-def test_later_capability_is_unimplemented_with_a_reason(stack: Stack) -> None:
+def test_track_names_a_missing_init_and_target(stack: Stack) -> None:
     with grpc.insecure_channel(stack.grpc_target("tracker")) as ch:
         stub = tracker_pb2_grpc.TrackerServiceStub(ch)
         with pytest.raises(grpc.RpcError) as err:
-            list(stub.Track(iter([tracker_pb2.TrackRequest()]), timeout=5))
-    assert err.value.code() == grpc.StatusCode.UNIMPLEMENTED
-    assert "temporal prior" in err.value.details()
+            list(stub.Track(iter([tracker_pb2.TrackRequest(frame=tracker_pb2.TrackFrame())]),
+                            timeout=5))
+        assert err.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+        assert [v.field for v in violations_from_rpc_error(err.value)] == ["init"]
+        init = tracker_pb2.TrackInit(scene_id="abc")
+        with pytest.raises(grpc.RpcError) as err:
+            list(stub.Track(iter([tracker_pb2.TrackRequest(init=init)]), timeout=5))
+    assert err.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    assert [v.field for v in violations_from_rpc_error(err.value)] == ["init.target.points_m"]
+    assert "gateway" in err.value.details()
 
 
 def test_ground_names_a_missing_or_expired_scene(stack: Stack) -> None:

@@ -6,9 +6,11 @@ Depends only on grpcio, protobuf, numpy and httpx so it installs on a robot PC.
 from __future__ import annotations
 
 import math
+import queue
+import threading
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +30,7 @@ from adavlg.codecs import (
     vec3,
 )
 from adavlg.rich_status import field_violations
-from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, reasoner_pb2, types_pb2
+from adavlg.v1 import grasp_pb2, grasp_pb2_grpc, reasoner_pb2, tracker_pb2, types_pb2
 
 MAX_MESSAGE_BYTES = 64 * 1024 * 1024
 UINT32_MAX = 2**32 - 1
@@ -481,19 +483,33 @@ class GraspClient:
             raise self._rpc_error(exc, rid, self.timeout_s) from exc
         return PlanResult.from_proto(resp, request.hand)
 
-    def plan(
+    def plan(self, views: Sequence[types_pb2.CameraView], hand: str, *,
+             request_id: str | None = None, **options: Any) -> PlanResult:
+        """Mode ``cluttered``: calibrated RGB-D views -> ranked grasps for ``hand``; with an
+        ``instruction`` ("grasp the mug to pour water"), mode ``functional``: the target
+        object, its functional part and the grasp types are inferred from it
+        (``PlanResult.target_object`` and ``.reasoning`` say what was decided). ``options``
+        are those of `views_request`."""
+        return self.plan_request(self.views_request(views, hand, **options), request_id)
+
+    def track(self, views: Sequence[types_pb2.CameraView], hand: str, *,
+              request_id: str | None = None, **options: Any) -> TrackStream:
+        """Mode ``dynamic``: plan on ``views`` as `plan` does, then keep the grasps on the
+        planned object moving with it: ``stream.send(views)`` per camera frame,
+        ``stream.recv()`` for each update (g_t = T_0->t g_0). Use it as a context manager."""
+        return TrackStream(self._grasp, self.views_request(views, hand, **options),
+                           request_id or uuid.uuid4().hex, self.timeout_s, self.grpc_target)
+
+    def views_request(
         self, views: Sequence[types_pb2.CameraView], hand: str, *,
         target_instance: int | None = None, target_pixel: tuple[int, int, int] | None = None,
         workspace_m: tuple[Sequence[float], Sequence[float]] | None = None,
         grasp_types: Sequence[str] = (), max_candidates: int = 0,
         approach_cone_axis: Sequence[float] | None = None, max_approach_angle_deg: float = 0.0,
-        request_id: str | None = None, instruction: str | None = None,
-        reasoner_backend: str = "",
-    ) -> PlanResult:
-        """Mode ``cluttered``: calibrated RGB-D views -> ranked grasps for ``hand``; with an
-        ``instruction`` ("grasp the mug to pour water"), mode ``functional``: the target
-        object, its functional part and the grasp types are inferred from it
-        (``PlanResult.target_object`` and ``.reasoning`` say what was decided).
+        instruction: str | None = None, reasoner_backend: str = "",
+    ) -> grasp_pb2.PlanGraspRequest:
+        """The ``PlanGraspRequest`` of `plan` and `track` (mode cluttered, or functional with
+        an ``instruction``).
 
         Build views with ``camera_view``. ``target_pixel`` is (view_index, u, v); without a
         target every object in the scene is a candidate. ``reasoner_backend``: "" (the
@@ -554,7 +570,7 @@ class GraspClient:
             req.workspace.max_m.CopyFrom(_vector3(corners[1], "workspace_m[1]"))
         _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
                    max_approach_angle_deg)
-        return self.plan_request(req, request_id)
+        return req
 
     def plan_interface(
         self, hand: str, object_points_m: np.ndarray, cgrs: types_pb2.ContactGraspArray, *,
@@ -585,7 +601,7 @@ class GraspClient:
             req.table_z_m = float(z_m)
         _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
                    max_approach_angle_deg)
-        return self.plan_request(req, request_id)
+        return req
 
 
     # --- plan history (the gateway keeps its newest plans) ------------------------------------
@@ -720,3 +736,162 @@ def rpc_error(exc: grpc.RpcError, service: str, target: str, request_id: str,
 
 def _violations(exc: grpc.RpcError) -> list[dict[str, str]]:
     return [{"field": v.field, "description": v.description} for v in field_violations(exc)]
+
+
+_TRACK_STATE = {tracker_pb2.TRACK_STATE_INITIALIZED: "initialized",
+                tracker_pb2.TRACK_STATE_TRACKING: "tracking",
+                tracker_pb2.TRACK_STATE_LOST: "lost",
+                tracker_pb2.TRACK_STATE_REACQUIRED: "reacquired",
+                tracker_pb2.TRACK_STATE_UNSPECIFIED: "unspecified"}
+
+
+@dataclass
+class TrackUpdate:
+    """One tracker answer: the object's motion since the plan and the grasps moved with it.
+
+    ``state`` "lost" means the grasps are the last trusted ones: do not follow them."""
+
+    seq: int  # of the frame this answers
+    state: str  # tracking / lost / reacquired
+    T_0_t: np.ndarray  # [4, 4], world frame: x_t = T_0_t x_0
+    confidence: float
+    T_world_base: np.ndarray  # [G, 4, 4]
+    T_world_pregrasp: np.ndarray  # [G, 4, 4]
+    dropped_frames: int  # frames superseded before they were processed
+    stage_ms: dict[str, float]
+    grasps: list[types_pb2.HandGrasp] = field(repr=False)
+
+    @classmethod
+    def from_proto(cls, r: tracker_pb2.TrackResponse) -> TrackUpdate:
+        gs = list(r.grasps)
+        return cls(int(r.seq), _TRACK_STATE.get(r.state, "unspecified"),
+                   poses_to_matrices([r.object_motion], "object_motion")[0], r.confidence,
+                   poses_to_matrices([g.base_pose for g in gs], "grasps[{}].base_pose"),
+                   poses_to_matrices([g.pregrasp_pose if g.HasField("pregrasp_pose")
+                                      else g.base_pose for g in gs],
+                                     "grasps[{}].pregrasp_pose"),
+                   int(r.dropped_frames), dict(r.timings.stage_ms), gs)
+
+
+_END = object()
+
+
+class TrackStream:
+    """A ``TrackGrasp`` session: `plan` is the first answer; `send` frames, `recv` updates.
+
+    Frames are queued and sent in order; the tracker processes the newest waiting one, so an
+    update may answer a later frame than the one sent before it (``TrackUpdate.seq`` says
+    which, ``dropped_frames`` how many were skipped)."""
+
+    def __init__(self, stub: grasp_pb2_grpc.GraspServiceStub,
+                 start: grasp_pb2.PlanGraspRequest, request_id: str, timeout_s: float,
+                 target: str) -> None:
+        self.request_id = request_id
+        self.timeout_s = timeout_s
+        self._target = target
+        self._outbox: queue.Queue[Any] = queue.Queue()
+        self._inbox: queue.Queue[Any] = queue.Queue()
+        self._seq = 0
+        self._closed = False
+        self._outbox.put(grasp_pb2.TrackGraspRequest(start=start))
+        self._call = stub.TrackGrasp(self._requests(), metadata=(("x-request-id", request_id),))
+        self._reader = threading.Thread(target=self._read, daemon=True,
+                                        name=f"track-{request_id[:8]}")
+        self._reader.start()
+        try:
+            first = self._next(timeout_s)
+        except StopIteration:
+            first = grasp_pb2.TrackGraspResponse()
+        if not first.HasField("plan"):
+            self.close()
+            raise AdavlgError("INTERNAL", "TrackGrasp answered without a plan", request_id)
+        self.plan = PlanResult.from_proto(first.plan, start.hand)
+
+    def _requests(self) -> Iterator[grasp_pb2.TrackGraspRequest]:
+        while True:
+            item = self._outbox.get()
+            if item is _END:
+                return
+            yield item
+
+    def _read(self) -> None:
+        try:
+            for response in self._call:
+                self._inbox.put(response)
+        except grpc.RpcError as exc:
+            self._inbox.put(exc)
+        self._inbox.put(_END)
+
+    def _next(self, timeout_s: float | None) -> Any:
+        try:
+            item = self._inbox.get(timeout=timeout_s)
+        except queue.Empty:
+            raise AdavlgError("DEADLINE_EXCEEDED", f"no tracking update within {timeout_s:g} s",
+                              self.request_id) from None
+        if isinstance(item, grpc.RpcError):
+            self._inbox.put(_END)
+            raise rpc_error(item, "gateway", self._target, self.request_id, self.timeout_s)
+        if item is _END:
+            self._inbox.put(_END)
+            raise StopIteration
+        return item
+
+    @property
+    def tracking(self) -> bool:
+        """False when the plan had no grasps to track (the gateway then ends the stream)."""
+        return len(self.plan) > 0
+
+    def send(self, views: Sequence[types_pb2.CameraView], stamp_s: float | None = None) -> int:
+        """Queue one camera frame (``stamp_s``: capture time, seconds; default now); returns
+        its seq, echoed in the update that answers it."""
+        if self._closed:
+            raise InvalidArgumentError.single("stream", "send after close")
+        views = list(views)
+        for i, view in enumerate(views):
+            if not isinstance(view, types_pb2.CameraView):
+                raise InvalidArgumentError.single(
+                    f"views[{i}]", f"{type(view).__name__}: build views with camera_view(...)")
+        if not views:
+            raise InvalidArgumentError.single("views", "at least one view is required")
+        self._seq += 1
+        frame = tracker_pb2.TrackFrame(seq=self._seq, views=views)
+        frame.stamp.FromNanoseconds(int((time.time() if stamp_s is None else stamp_s) * 1e9))
+        self._outbox.put(grasp_pb2.TrackGraspRequest(frame=frame))
+        return self._seq
+
+    def recv(self, timeout_s: float | None = None) -> TrackUpdate | None:
+        """The next update (blocking up to ``timeout_s``, default the client's timeout);
+        None when the stream has ended."""
+        try:
+            item = self._next(self.timeout_s if timeout_s is None else timeout_s)
+        except StopIteration:
+            return None
+        return TrackUpdate.from_proto(item.update)
+
+    def __iter__(self) -> Iterator[TrackUpdate]:
+        while (update := self.recv()) is not None:
+            yield update
+
+    def close(self) -> list[TrackUpdate]:
+        """Stop sending; the updates still owed for frames already sent are returned."""
+        if not self._closed:
+            self._closed = True
+            self._outbox.put(_END)
+        rest = []
+        while (update := self.recv()) is not None:
+            rest.append(update)
+        return rest
+
+    def cancel(self) -> None:
+        self._closed = True
+        self._outbox.put(_END)
+        self._call.cancel()
+
+    def __enter__(self) -> TrackStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if exc[0] is None:
+            self.close()
+        else:
+            self.cancel()
