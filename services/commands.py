@@ -144,7 +144,7 @@ def check_bench_flags(args: argparse.Namespace) -> None:
                          f"{', '.join(CLUTTER_LEVELS)}")
     counts_or_exit((("--scenes", args.scenes), ("--repeats", args.repeats)))
     _in_range_or_exit(args, {"arm-error-mm": (0.0, 50.0), "arm-error-deg": (0.0, 30.0)})
-    if args.bench_name in ("clutter", "language"):
+    if args.bench_name in ("clutter", "language", "tracking"):
         scene_seeds_or_exit(args.split or "heldout", args.seed, args.scenes or 1)
 
 
@@ -223,6 +223,8 @@ def _bench(args: argparse.Namespace) -> int:
         return bench_functionality(args, out)
     if args.bench_name == "language":
         return bench_language(args, out)
+    if args.bench_name == "tracking":
+        return bench_tracking(args, out)
     if args.bench_name == "e2e":
         from services.bench_e2e import run_e2e_bench
 
@@ -282,6 +284,54 @@ def bench_language(args: argparse.Namespace, out: Path) -> int:
                   + table_markdown(rows) + "\n\nPaper (Isaac Sim, GraspNet-1B / "
                   "GraspClutter6D): DH3 88.9 / 84.9 %, Allegro 82.2 / 76.4 %, Inspire 86.9 / "
                   "82.6 %.\n")
+    print(md.read_text())
+    return 0
+
+
+def bench_tracking(args: argparse.Namespace, out: Path) -> int:
+    """Paper Table 4 in PyBullet: clips of moving cluttered scenes, 2-3 objects tracked at
+    once over gRPC TrackGrasp against a live stack (started here when none answers)."""
+    from adavlg.client import GraspClient
+    from services.runtime.config import gateway_http_url, service_addr
+    from services.stack import running_stack
+    from sim_harness.tracking import (
+        FRAME_DT_S,
+        FRAMES,
+        PROFILES,
+        run_tracking_bench,
+        summarise,
+        table_markdown,
+    )
+
+    hand = args.hand or "parallel"
+    known_hands_or_exit("--hand", [hand])
+    split = args.split or "heldout"
+    if split == "train":
+        raise SystemExit("--split: validation or heldout")
+    records_path = out.with_suffix(".clips.jsonl")
+    rows = []
+    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
+                                           timeout_s=120) as client:
+        for profile in PROFILES:
+            rows.append(summarise(run_tracking_bench(client, hand, split, args.scenes,
+                                                     args.seed, profile, records_path)))
+    result = {"bench": "tracking", **run_provenance(), "seed": args.seed, "hand": hand,
+              "frames": FRAMES, "frame_dt_s": FRAME_DT_S,
+              "profiles": {k: {"speed_m_s": v[0], "turn_deg_s": v[1], "objects": v[2]}
+                           for k, v in PROFILES.items()},
+              "command": " ".join(["adavlg", "bench", "tracking", *args.argv_tail]),
+              "rows": rows}
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    md = out.with_suffix(".md")
+    md.write_text(
+        "# Grasp tracking (paper Table 4, PyBullet)\n\n"
+        f"`{result['command']}` at commit `{result['commit'][:12]}`; clips of {FRAMES} "
+        f"frames at {1 / FRAME_DT_S:g} Hz, the scene moving rigidly on the table; the top "
+        f"{10} grasps of each tracked object ({hand}) followed over gRPC TrackGrasp. "
+        "'static' keeps the first plan's grasps (no temporal prior). Update rate = 1 / the "
+        "tracker's median time per frame and session; latency = frame sent -> update "
+        "received.\n\n" + table_markdown(rows) + "\n\nPaper (GraspNet-1B, moving "
+        "camera): MGTA 1.0, e_trans 0.22-0.28 cm, e_rot 3.28-3.68 deg; real robot 5 Hz.\n")
     print(md.read_text())
     return 0
 
@@ -862,7 +912,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
     p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors", "scorer",
-                                          "functionality", "language"])
+                                          "functionality", "language", "tracking"])
     p.add_argument("--weights", default=DEFAULT_WEIGHTS,
                    help="scorer: the joint model; single_<hand>.pt and loho_<hand>.pt beside it "
                         "are the single-hand and leave-one-hand-out models")

@@ -7,8 +7,11 @@ counted as ``dropped_frames``), so a slow frame never makes later updates lag th
 from __future__ import annotations
 
 import asyncio
+import hashlib
+import threading
 import time
-from collections.abc import AsyncIterator
+from collections import OrderedDict
+from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 
 import grpc
@@ -31,6 +34,7 @@ from services.runtime.config import env_int
 from services.runtime.interceptors import current_request_id
 from services.runtime.server import ServiceDefinition
 from services.tracker.core import (
+    Frame,
     Tracker,
     TrackerOptions,
     TrackState,
@@ -86,6 +90,42 @@ def decode_grasps(grasps: list[types_pb2.HandGrasp]) -> tuple[np.ndarray, np.nda
     return base, pre
 
 
+class FrameCache:
+    """Prepared frames by the hash of their views: sessions tracking several objects of one
+    camera stream share the fusion and the backbone pass of each frame (the first session
+    to ask computes it, the others wait for it)."""
+
+    def __init__(self, max_entries: int = 4) -> None:
+        self.max_entries = max_entries
+        self._frames: OrderedDict[bytes, Frame] = OrderedDict()
+        self._busy: dict[bytes, threading.Lock] = {}
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def key(views: list[types_pb2.CameraView]) -> bytes:
+        h = hashlib.blake2b(digest_size=16)
+        for v in views:
+            h.update(v.SerializeToString(deterministic=True))
+        return h.digest()
+
+    def get(self, key: bytes, make: Callable[[], Frame]) -> Frame:
+        with self._lock:
+            lock = self._busy.setdefault(key, threading.Lock())
+        with lock:
+            with self._lock:
+                frame = self._frames.get(key)
+                if frame is not None:
+                    self._frames.move_to_end(key)
+                    return frame
+            frame = make()
+            with self._lock:
+                self._frames[key] = frame
+                while len(self._frames) > self.max_entries:
+                    old, _ = self._frames.popitem(last=False)
+                    self._busy.pop(old, None)
+            return frame
+
+
 @dataclass
 class Session:
     """One Track stream: the tracker, g_0, and what is needed to answer a frame."""
@@ -97,7 +137,7 @@ class Session:
     T_pregrasp_0: np.ndarray
     backbone: Backbone
     options: TrackerOptions
-    first_stamp_s: float | None = None
+    frames: FrameCache
 
     def response(self, seq: int, update: TrackUpdate | None, dropped: int,
                  frame_ms: float) -> pb.TrackResponse:
@@ -121,17 +161,23 @@ class Session:
 
     def step(self, frame: pb.TrackFrame, dropped: int, field: str) -> pb.TrackResponse:
         t0 = time.perf_counter()
-        views = decode_views(list(frame.views), f"{field}.views")
         stamp_s = (frame.stamp.seconds + frame.stamp.nanos * 1e-9
                    if frame.HasField("stamp") else time.monotonic())
         if self.tracker is None:
             # No r_0 was given: this frame is t = 0 (the client said so by sending none).
+            views = decode_views(list(frame.views), f"{field}.views")
             ref = prepare_frame(views, self.backbone, self.options)
             self.tracker = Tracker(TrackTarget(self.points_m, describe(self.points_m, ref)),
                                    self.options)
             self.tracker.table = ref.table
             return self.response(frame.seq, None, dropped, (time.perf_counter() - t0) * 1000)
-        update = self.tracker.update(self.tracker.observe(views, self.backbone), stamp_s)
+        tracker = self.tracker
+        # Identical bytes were validated when first decoded: a cache hit needs no decoding.
+        prepared = self.frames.get(FrameCache.key(list(frame.views)), lambda: tracker.observe(
+            decode_views(list(frame.views), f"{field}.views"), self.backbone))
+        if tracker.table is None:
+            tracker.table = prepared.table
+        update = tracker.update(prepared, stamp_s)
         return self.response(frame.seq, update, dropped, (time.perf_counter() - t0) * 1000)
 
 
@@ -139,6 +185,7 @@ class TrackerServicer(pb_grpc.TrackerServiceServicer):
     def __init__(self) -> None:
         self.backbone: Backbone | None = None
         self.options = TrackerOptions(iterations=env_int("ADAVLG_TRACKER_ITERATIONS", 30))
+        self.frames = FrameCache()
 
     async def load(self) -> None:
         import torch
@@ -162,7 +209,7 @@ class TrackerServicer(pb_grpc.TrackerServiceServicer):
             tracker = Tracker(TrackTarget(points, describe(points, ref)), self.options)
             tracker.table = ref.table
         return Session(tracker, points, list(init.grasps), base, pre, self.backbone,
-                       self.options)
+                       self.options, self.frames)
 
     async def Track(self, request_iterator: AsyncIterator[pb.TrackRequest],
                     context: grpc.aio.ServicerContext) -> AsyncIterator[pb.TrackResponse]:
