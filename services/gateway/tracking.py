@@ -53,6 +53,8 @@ def track_init(start: grasp_pb2.PlanGraspRequest, plan: grasp_pb2.PlanGraspRespo
                                  reference_views=start.views, grasps=grasps)
     init.target.points_m.CopyFrom(to_ndarray(points, np.float32))
     init.target.instance_id = instance
+    if start.HasField("workspace"):
+        init.workspace.CopyFrom(start.workspace)
     if plan.HasField("target"):
         init.target.label = plan.target.object
     return init

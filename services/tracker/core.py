@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+from scipy.linalg import expm, logm
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
@@ -44,7 +45,8 @@ class TrackState(enum.Enum):
 @dataclass
 class TrackerOptions:
     # Adam steps per frame. The paper takes 100 from a cold start; warm-started from the
-    # constant-velocity guess, 30 reach the same error in a third of the time (tracking.md).
+    # constant-velocity guess, 40 came within 0.3 mm / 0.1 deg of 100 on a validation scene
+    # at a tenth of the time, and 30 keep a frame near 200 ms on two cores.
     iterations: int = 30
     reacquire_iterations: int = 40  # per candidate cluster and turn while lost
     lr_rotation_rad: float = 0.01
@@ -60,9 +62,14 @@ class TrackerOptions:
     sigma_coarse_m: float = 0.02
     sigma_fine_m: float = 0.004
     inlier_m: float = 0.006
+    # Nearest model point of each observed point, found without gradient every this many
+    # steps (a differentiable cdist-min was half of a step's time; every 3 steps cost 1.4
+    # deg of rotation error on validation scenes for 15 % less time).
+    reassociate_every: int = 1
     # Observed points farther than this from the predicted model are not the target's.
     crop_margin_m: float = 0.03
-    # Below: lost. Chosen on validation clips (docs/results/tracking.md).
+    # Below: lost. Set before any benchmark (a tracked object scores 0.6-1.0, one out of
+    # view 0); docs/results/tracking.md reports the states the validation clips reached.
     lost_confidence: float = 0.35
     reacquire_confidence: float = 0.5
     # Pose change between two frames, above which the estimate is refused as a jump.
@@ -106,13 +113,24 @@ class Frame:
     stage_ms: dict[str, float] = field(default_factory=dict)
 
 
+def _backproject_strided(view: RgbdView, stride: int) -> np.ndarray:
+    """World points of every ``stride``-th pixel in both directions (K rescaled to match)."""
+    if stride <= 1:
+        return backproject(view.depth_m, view.K, view.T_world_camera)[0]
+    K = view.K.copy()
+    K[:2] /= stride  # pixel (u, v) of the strided image is (s u, s v): u = fx X / Z + cx
+    return backproject(np.ascontiguousarray(view.depth_m[::stride, ::stride]), K,
+                       view.T_world_camera)[0]
+
+
 def observed_points(views: list[RgbdView], table: Plane | None, voxel_m: float,
                     workspace: tuple[np.ndarray, np.ndarray], clearance_m: float = 0.006,
-                    ) -> tuple[np.ndarray, Plane | None]:
+                    pixel_stride: int = 2) -> tuple[np.ndarray, Plane | None]:
     """Back-projected, cropped, voxelised points above the table (the table plane is fitted
-    when not given). No normals or outlier pass: the robust geometric term does not need them
-    and a frame has ~100 ms."""
-    pts = np.concatenate([backproject(v.depth_m, v.K, v.T_world_camera)[0] for v in views])
+    when not given). Every second pixel: at the rig's ~2 mm pixel footprint that is still
+    denser than the voxel. No normals or outlier pass: the robust geometric term does not
+    need them, and a frame has ~200 ms."""
+    pts = np.concatenate([_backproject_strided(v, pixel_stride) for v in views])
     lo, hi = workspace
     pts = pts[np.all((pts >= lo) & (pts <= hi), axis=1)]
     if len(pts) == 0:
@@ -170,10 +188,12 @@ def se3(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def extrapolate(T_prev: np.ndarray, T_last: np.ndarray, ratio: float) -> np.ndarray:
-    """Constant velocity: the motion T_last T_prev^-1 applied ``ratio`` more times to T_last."""
+    """Constant velocity: the motion D = T_last T_prev^-1 applied ``ratio`` more times to
+    T_last, D^ratio T_last, with D^ratio = exp(ratio log D) on SE(3) (a screw, so the
+    result does not depend on where the world origin is)."""
     delta = T_last @ np.linalg.inv(T_prev)
-    rotvec = Rotation.from_matrix(delta[:3, :3]).as_rotvec() * ratio
-    step = se3(Rotation.from_rotvec(rotvec).as_matrix(), delta[:3, 3] * ratio)
+    step = np.real(expm(ratio * np.real(logm(delta))))
+    step[3] = (0.0, 0.0, 0.0, 1.0)
     return step @ T_last
 
 
@@ -267,7 +287,10 @@ def estimate_pose(target: TrackTarget, frame: Frame, T_init: np.ndarray,
         loss_f = ((f - r0) ** 2).sum(dim=1).mul(vis).sum() / vis.sum().clamp(min=1.0)
         loss = opts.w_feature * loss_f
         if len(observed):
-            d2 = torch.cdist(observed, P).min(dim=1).values ** 2
+            if k % opts.reassociate_every == 0:  # ICP-style: nearest model points held fixed
+                with torch.no_grad():
+                    nearest = torch.cdist(observed, P).argmin(dim=1)
+            d2 = ((observed - P[nearest]) ** 2).sum(dim=1)
             loss = loss + opts.w_geometry * (d2 / (d2 + sigma ** 2)).mean()
         om_world = omega * lr_scale[0]
         loss = loss + opts.w_prior * (((om_world - prior_rot) ** 2).sum()
@@ -342,7 +365,10 @@ class Tracker:
             T_pred = self._predict(stamp_s)
             est = estimate_pose(self.target, frame, T_pred, T_pred, opts,
                                 scoring_points_m=self.scoring_points_m)
-            jump = np.linalg.norm(est.T_0_t[:3, 3] - T_pred[:3, 3]) > opts.max_step_translation_m
+            # Measured at the target: a turn in place moves T's translation by 2 sin(θ/2)|c|.
+            c0 = self.target.centroid_m
+            step = (est.T_0_t[:3, :3] - T_pred[:3, :3]) @ c0 + est.T_0_t[:3, 3] - T_pred[:3, 3]
+            jump = np.linalg.norm(step) > opts.max_step_translation_m
             if est.confidence >= opts.lost_confidence and not jump:
                 self._accept(est, stamp_s, TrackState.TRACKING)
             else:

@@ -12,7 +12,7 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import AsyncIterator, Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import grpc
 import numpy as np
@@ -24,14 +24,17 @@ from adavlg.codecs import (
     is_set,
     matrix_to_pose,
     poses_to_matrices,
+    vec3_to_array,
 )
 from adavlg.v1 import tracker_pb2 as pb
 from adavlg.v1 import tracker_pb2_grpc as pb_grpc
 from adavlg.v1 import types_pb2
 from services.perception.features import Backbone, make_backbone
+from services.perception.fusion import DEFAULT_WORKSPACE_M
 from services.perception.views import decode_views
 from services.runtime.config import env_int
 from services.runtime.interceptors import current_request_id
+from services.runtime.limits import check_scene_extent
 from services.runtime.server import ServiceDefinition
 from services.tracker.core import (
     Frame,
@@ -78,6 +81,17 @@ def decode_target(init: pb.TrackInit, dim: int) -> tuple[np.ndarray, np.ndarray 
     desc = from_ndarray(init.target.descriptors, "init.target.descriptors", dtypes=("float32",),
                         shape=(len(points), dim))
     return np.array(points, np.float32), np.array(desc, np.float32)
+
+
+def decode_workspace(init: pb.TrackInit) -> tuple[np.ndarray, np.ndarray]:
+    if not init.HasField("workspace"):
+        return DEFAULT_WORKSPACE_M
+    lo = vec3_to_array(init.workspace.min_m)
+    hi = vec3_to_array(init.workspace.max_m)
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
+        raise InvalidArgumentError.single("init.workspace", "need finite min_m < max_m per axis")
+    check_scene_extent(hi - lo, "init.workspace")
+    return lo, hi
 
 
 def decode_grasps(grasps: list[types_pb2.HandGrasp]) -> tuple[np.ndarray, np.ndarray]:
@@ -200,16 +214,17 @@ class TrackerServicer(pb_grpc.TrackerServiceServicer):
         assert self.backbone is not None, "load() runs before the first call"
         points, desc = decode_target(init, self.backbone.dim)
         base, pre = decode_grasps(list(init.grasps))
+        options = replace(self.options, workspace=decode_workspace(init))
         tracker = None
         if desc is not None:
-            tracker = Tracker(TrackTarget(points, desc), self.options)
+            tracker = Tracker(TrackTarget(points, desc), options)
         elif init.reference_views:
             views = decode_views(list(init.reference_views), "init.reference_views")
-            ref = prepare_frame(views, self.backbone, self.options)
-            tracker = Tracker(TrackTarget(points, describe(points, ref)), self.options)
+            ref = prepare_frame(views, self.backbone, options)
+            tracker = Tracker(TrackTarget(points, describe(points, ref)), options)
             tracker.table = ref.table
         return Session(tracker, points, list(init.grasps), base, pre, self.backbone,
-                       self.options, self.frames)
+                       options, self.frames)
 
     async def Track(self, request_iterator: AsyncIterator[pb.TrackRequest],
                     context: grpc.aio.ServicerContext) -> AsyncIterator[pb.TrackResponse]:

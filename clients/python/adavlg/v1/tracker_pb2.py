@@ -26,23 +26,23 @@ from adavlg.v1 import types_pb2 as adavlg_dot_v1_dot_types__pb2
 from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x17\x61\x64\x61vlg/v1/tracker.proto\x12\tadavlg.v1\x1a\x15\x61\x64\x61vlg/v1/types.proto\x1a\x1fgoogle/protobuf/timestamp.proto\"\xb3\x01\n\tTrackInit\x12\x10\n\x08scene_id\x18\x01 \x01(\t\x12\x13\n\x0binstance_id\x18\x02 \x01(\x05\x12)\n\x06target\x18\x03 \x01(\x0b\x32\x19.adavlg.v1.ObjectGeometry\x12$\n\x06grasps\x18\x04 \x03(\x0b\x32\x14.adavlg.v1.HandGrasp\x12.\n\x0freference_views\x18\x05 \x03(\x0b\x32\x15.adavlg.v1.CameraView\"j\n\nTrackFrame\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12$\n\x05views\x18\x02 \x03(\x0b\x32\x15.adavlg.v1.CameraView\x12)\n\x05stamp\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\"g\n\x0cTrackRequest\x12$\n\x04init\x18\x01 \x01(\x0b\x32\x14.adavlg.v1.TrackInitH\x00\x12&\n\x05\x66rame\x18\x02 \x01(\x0b\x32\x15.adavlg.v1.TrackFrameH\x00\x42\t\n\x07message\"\xa0\x02\n\rTrackResponse\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12\x0b\n\x03seq\x18\x02 \x01(\x04\x12$\n\x05state\x18\x03 \x01(\x0e\x32\x15.adavlg.v1.TrackState\x12&\n\robject_motion\x18\x04 \x01(\x0b\x32\x0f.adavlg.v1.Pose\x12\x12\n\nconfidence\x18\x05 \x01(\x01\x12$\n\x06grasps\x18\x06 \x03(\x0b\x32\x14.adavlg.v1.HandGrasp\x12\x16\n\x0e\x64ropped_frames\x18\x07 \x01(\x04\x12)\n\x05stamp\x18\x08 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12#\n\x07timings\x18\t \x01(\x0b\x32\x12.adavlg.v1.Timings*\x92\x01\n\nTrackState\x12\x1b\n\x17TRACK_STATE_UNSPECIFIED\x10\x00\x12\x1b\n\x17TRACK_STATE_INITIALIZED\x10\x01\x12\x18\n\x14TRACK_STATE_TRACKING\x10\x02\x12\x14\n\x10TRACK_STATE_LOST\x10\x03\x12\x1a\n\x16TRACK_STATE_REACQUIRED\x10\x04\x32P\n\x0eTrackerService\x12>\n\x05Track\x12\x17.adavlg.v1.TrackRequest\x1a\x18.adavlg.v1.TrackResponse(\x01\x30\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x17\x61\x64\x61vlg/v1/tracker.proto\x12\tadavlg.v1\x1a\x15\x61\x64\x61vlg/v1/types.proto\x1a\x1fgoogle/protobuf/timestamp.proto\"\xdc\x01\n\tTrackInit\x12\x10\n\x08scene_id\x18\x01 \x01(\t\x12\x13\n\x0binstance_id\x18\x02 \x01(\x05\x12)\n\x06target\x18\x03 \x01(\x0b\x32\x19.adavlg.v1.ObjectGeometry\x12$\n\x06grasps\x18\x04 \x03(\x0b\x32\x14.adavlg.v1.HandGrasp\x12.\n\x0freference_views\x18\x05 \x03(\x0b\x32\x15.adavlg.v1.CameraView\x12\'\n\tworkspace\x18\x06 \x01(\x0b\x32\x14.adavlg.v1.Workspace\"j\n\nTrackFrame\x12\x0b\n\x03seq\x18\x01 \x01(\x04\x12$\n\x05views\x18\x02 \x03(\x0b\x32\x15.adavlg.v1.CameraView\x12)\n\x05stamp\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\"g\n\x0cTrackRequest\x12$\n\x04init\x18\x01 \x01(\x0b\x32\x14.adavlg.v1.TrackInitH\x00\x12&\n\x05\x66rame\x18\x02 \x01(\x0b\x32\x15.adavlg.v1.TrackFrameH\x00\x42\t\n\x07message\"\xa0\x02\n\rTrackResponse\x12\x12\n\nrequest_id\x18\x01 \x01(\t\x12\x0b\n\x03seq\x18\x02 \x01(\x04\x12$\n\x05state\x18\x03 \x01(\x0e\x32\x15.adavlg.v1.TrackState\x12&\n\robject_motion\x18\x04 \x01(\x0b\x32\x0f.adavlg.v1.Pose\x12\x12\n\nconfidence\x18\x05 \x01(\x01\x12$\n\x06grasps\x18\x06 \x03(\x0b\x32\x14.adavlg.v1.HandGrasp\x12\x16\n\x0e\x64ropped_frames\x18\x07 \x01(\x04\x12)\n\x05stamp\x18\x08 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12#\n\x07timings\x18\t \x01(\x0b\x32\x12.adavlg.v1.Timings*\x92\x01\n\nTrackState\x12\x1b\n\x17TRACK_STATE_UNSPECIFIED\x10\x00\x12\x1b\n\x17TRACK_STATE_INITIALIZED\x10\x01\x12\x18\n\x14TRACK_STATE_TRACKING\x10\x02\x12\x14\n\x10TRACK_STATE_LOST\x10\x03\x12\x1a\n\x16TRACK_STATE_REACQUIRED\x10\x04\x32P\n\x0eTrackerService\x12>\n\x05Track\x12\x17.adavlg.v1.TrackRequest\x1a\x18.adavlg.v1.TrackResponse(\x01\x30\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'adavlg.v1.tracker_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_TRACKSTATE']._serialized_start=781
-  _globals['_TRACKSTATE']._serialized_end=927
+  _globals['_TRACKSTATE']._serialized_start=822
+  _globals['_TRACKSTATE']._serialized_end=968
   _globals['_TRACKINIT']._serialized_start=95
-  _globals['_TRACKINIT']._serialized_end=274
-  _globals['_TRACKFRAME']._serialized_start=276
-  _globals['_TRACKFRAME']._serialized_end=382
-  _globals['_TRACKREQUEST']._serialized_start=384
-  _globals['_TRACKREQUEST']._serialized_end=487
-  _globals['_TRACKRESPONSE']._serialized_start=490
-  _globals['_TRACKRESPONSE']._serialized_end=778
-  _globals['_TRACKERSERVICE']._serialized_start=929
-  _globals['_TRACKERSERVICE']._serialized_end=1009
+  _globals['_TRACKINIT']._serialized_end=315
+  _globals['_TRACKFRAME']._serialized_start=317
+  _globals['_TRACKFRAME']._serialized_end=423
+  _globals['_TRACKREQUEST']._serialized_start=425
+  _globals['_TRACKREQUEST']._serialized_end=528
+  _globals['_TRACKRESPONSE']._serialized_start=531
+  _globals['_TRACKRESPONSE']._serialized_end=819
+  _globals['_TRACKERSERVICE']._serialized_start=970
+  _globals['_TRACKERSERVICE']._serialized_end=1050
 # @@protoc_insertion_point(module_scope)

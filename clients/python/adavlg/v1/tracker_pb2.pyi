@@ -25,18 +25,20 @@ TRACK_STATE_LOST: TrackState
 TRACK_STATE_REACQUIRED: TrackState
 
 class TrackInit(_message.Message):
-    __slots__ = ("scene_id", "instance_id", "target", "grasps", "reference_views")
+    __slots__ = ("scene_id", "instance_id", "target", "grasps", "reference_views", "workspace")
     SCENE_ID_FIELD_NUMBER: _ClassVar[int]
     INSTANCE_ID_FIELD_NUMBER: _ClassVar[int]
     TARGET_FIELD_NUMBER: _ClassVar[int]
     GRASPS_FIELD_NUMBER: _ClassVar[int]
     REFERENCE_VIEWS_FIELD_NUMBER: _ClassVar[int]
+    WORKSPACE_FIELD_NUMBER: _ClassVar[int]
     scene_id: str
     instance_id: int
     target: _types_pb2.ObjectGeometry
     grasps: _containers.RepeatedCompositeFieldContainer[_types_pb2.HandGrasp]
     reference_views: _containers.RepeatedCompositeFieldContainer[_types_pb2.CameraView]
-    def __init__(self, scene_id: _Optional[str] = ..., instance_id: _Optional[int] = ..., target: _Optional[_Union[_types_pb2.ObjectGeometry, _Mapping]] = ..., grasps: _Optional[_Iterable[_Union[_types_pb2.HandGrasp, _Mapping]]] = ..., reference_views: _Optional[_Iterable[_Union[_types_pb2.CameraView, _Mapping]]] = ...) -> None: ...
+    workspace: _types_pb2.Workspace
+    def __init__(self, scene_id: _Optional[str] = ..., instance_id: _Optional[int] = ..., target: _Optional[_Union[_types_pb2.ObjectGeometry, _Mapping]] = ..., grasps: _Optional[_Iterable[_Union[_types_pb2.HandGrasp, _Mapping]]] = ..., reference_views: _Optional[_Iterable[_Union[_types_pb2.CameraView, _Mapping]]] = ..., workspace: _Optional[_Union[_types_pb2.Workspace, _Mapping]] = ...) -> None: ...
 
 class TrackFrame(_message.Message):
     __slots__ = ("seq", "views", "stamp")
