@@ -39,6 +39,9 @@ FRAMES = 7  # the paper's clip length: the plan's frame and six updates
 FRAME_DT_S = 0.2  # 5 Hz, the paper's real-robot update rate
 TOP_GRASPS = 10  # per tracked object, as the paper's baselines
 MAX_TRACKED = 3
+# Kinds whose shape turns into itself about the vertical (a can, a bowl): a turn about that
+# axis cannot be seen, and the paper names them its tracker's failure case. Reported apart.
+ROTATIONALLY_SYMMETRIC = frozenset({"can", "bowl", "bottle", "cup", "ball"})
 LEVEL = "random"
 # (speed range m/s, turn rate range deg/s, objects tracked at once): the paper's conveyor,
 # a harder one, and the conveyor with one target (the update rate a robot tracking one
@@ -69,6 +72,8 @@ class ClipRecord:
     frame_ms: list[float] = field(default_factory=list)  # tracker time per processed frame
     latency_ms: list[float] = field(default_factory=list)  # send -> update, per session frame
     objects: list[str] = field(default_factory=list)
+    # per tracked object: kind, e_trans_cm, e_rot_deg (identity errors of its grasps)
+    per_object: list[dict[str, Any]] = field(default_factory=list)
     note: str = ""
 
 
@@ -186,6 +191,11 @@ def run_clip(client: GraspClient, hand: str, split: str, seed: int, profile: str
                                 np.concatenate([s[k].T_world_grasp for s in per]))
                     for k in range(FRAMES - 1)]
 
+        for j, kind in enumerate(objects):
+            e_t, e_r = identity_errors(preds[j], truth[j])
+            rec.per_object.append({"kind": kind,
+                                   "e_trans_cm": float(e_t.mean() * 100) if len(e_t) else None,
+                                   "e_rot_deg": float(e_r.mean()) if len(e_r) else None})
         p, s_, t = merged(preds), merged(static), merged(truth)
         rec.mgta = clear_counts(p, t).mgta
         rec.mgta_static = clear_counts(s_, t).mgta
@@ -257,6 +267,12 @@ def summarise(records: list[ClipRecord]) -> dict[str, Any]:
         "mgta": mean([r.mgta for r in valid]),
         "e_trans_cm": mean([r.e_trans_cm for r in valid]),
         "e_rot_deg": mean([r.e_rot_deg for r in valid]),
+        "e_rot_deg_asymmetric": mean([o["e_rot_deg"] for r in valid for o in r.per_object
+                                      if o["e_rot_deg"] is not None
+                                      and o["kind"] not in ROTATIONALLY_SYMMETRIC]),
+        "e_rot_deg_symmetric": mean([o["e_rot_deg"] for r in valid for o in r.per_object
+                                     if o["e_rot_deg"] is not None
+                                     and o["kind"] in ROTATIONALLY_SYMMETRIC]),
         "static": {"mgta": mean([r.mgta_static for r in valid]),
                    "e_trans_cm": mean([r.e_trans_static_cm for r in valid]),
                    "e_rot_deg": mean([r.e_rot_static_deg for r in valid])},
@@ -269,14 +285,16 @@ def summarise(records: list[ClipRecord]) -> dict[str, Any]:
 
 
 def table_markdown(rows: list[dict[str, Any]]) -> str:
-    lines = ["| split | motion | clips tracked | sessions | MGTA | e_trans cm | e_rot ° | "
-             "static MGTA | static e_trans cm | update Hz | latency ms p50 / p95 | states |",
+    lines = ["| split | motion | clips tracked | sessions | MGTA | e_trans cm | e_rot ° "
+             "(asymmetric / symmetric kinds) | static MGTA | static e_trans cm | update Hz | "
+             "latency ms p50 / p95 | states |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         st = ", ".join(f"{k} {v}" for k, v in sorted(r["states"].items()))
         lines.append(
             f"| {r['split']} | {r['profile']} | {r['clips_tracked']}/{r['clips']} | "
-            f"{r['sessions']} | {r['mgta']:.3f} | {r['e_trans_cm']:.2f} | {r['e_rot_deg']:.2f} | "
+            f"{r['sessions']} | {r['mgta']:.3f} | {r['e_trans_cm']:.2f} | {r['e_rot_deg']:.2f} "
+            f"({r['e_rot_deg_asymmetric']:.2f} / {r['e_rot_deg_symmetric']:.2f}) | "
             f"{r['static']['mgta']:.3f} | {r['static']['e_trans_cm']:.2f} | "
             f"{r['update_rate_hz']:.1f} | {r['latency_ms_p50']:.0f} / "
             f"{r['latency_ms_p95']:.0f} | {st} |")

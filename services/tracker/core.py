@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import enum
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -62,6 +62,8 @@ class TrackerOptions:
     sigma_coarse_m: float = 0.02
     sigma_fine_m: float = 0.004
     inlier_m: float = 0.006
+    # The confidence's inlier fraction counts the observed points this close to the estimate.
+    score_margin_m: float = 0.02
     # Nearest model point of each observed point, found without gradient every this many
     # steps (a differentiable cdist-min was half of a step's time; every 3 steps cost 1.4
     # deg of rotation error on validation scenes for 15 % less time).
@@ -311,10 +313,14 @@ def estimate_pose(target: TrackTarget, frame: Frame, T_init: np.ndarray,
         visible = float(vis.float().mean())
         T = se3(R.numpy().astype(np.float64),
                 (c0 + t - R @ c0).numpy().astype(np.float64))
-        if len(observed):
-            dense = target.points_m if scoring_points_m is None else scoring_points_m
-            moved_dense = np.asarray(dense, np.float64) @ T[:3, :3].T + T[:3, 3]
-            dist, _ = cKDTree(moved_dense).query(observed.numpy().astype(np.float64))
+        # Inliers among the observed points near the estimate (not the search crop, which a
+        # wide search fills with neighbours): the propagated mask at the final pose.
+        dense = target.points_m if scoring_points_m is None else scoring_points_m
+        moved_dense = np.asarray(dense, np.float64) @ T[:3, :3].T + T[:3, 3]
+        near = crop_observed(frame.object_points_m, moved_dense, opts.score_margin_m,
+                             4 * opts.max_observed_points)
+        if len(near):
+            dist, _ = cKDTree(moved_dense).query(near.astype(np.float64))
             inliers = float((dist < opts.inlier_m).mean())
         else:
             inliers = 0.0
@@ -363,7 +369,12 @@ class Tracker:
         opts = self.options
         if self.state is not TrackState.LOST:
             T_pred = self._predict(stamp_s)
-            est = estimate_pose(self.target, frame, T_pred, T_pred, opts,
+            # Without a velocity yet (the first update, or after a reacquisition) the guess
+            # is where the object was: search wider and longer.
+            search = opts if len(self._history) >= 2 else replace(
+                opts, crop_margin_m=2 * opts.crop_margin_m,
+                iterations=2 * opts.iterations)
+            est = estimate_pose(self.target, frame, T_pred, T_pred, search,
                                 scoring_points_m=self.scoring_points_m)
             # Measured at the target: a turn in place moves T's translation by 2 sin(θ/2)|c|.
             c0 = self.target.centroid_m
