@@ -144,7 +144,7 @@ def check_bench_flags(args: argparse.Namespace) -> None:
                          f"{', '.join(CLUTTER_LEVELS)}")
     counts_or_exit((("--scenes", args.scenes), ("--repeats", args.repeats)))
     _in_range_or_exit(args, {"arm-error-mm": (0.0, 50.0), "arm-error-deg": (0.0, 30.0)})
-    if args.bench_name in ("clutter", "language", "tracking"):
+    if args.bench_name in ("clutter", "language", "tracking", "dynamic"):
         scene_seeds_or_exit(args.split or "heldout", args.seed, args.scenes or 1)
 
 
@@ -225,6 +225,8 @@ def _bench(args: argparse.Namespace) -> int:
         return bench_language(args, out)
     if args.bench_name == "tracking":
         return bench_tracking(args, out)
+    if args.bench_name == "dynamic":
+        return bench_dynamic(args, out)
     if args.bench_name == "e2e":
         from services.bench_e2e import run_e2e_bench
 
@@ -332,6 +334,43 @@ def bench_tracking(args: argparse.Namespace, out: Path) -> int:
         "tracker's median time per frame and session; latency = frame sent -> update "
         "received.\n\n" + table_markdown(rows) + "\n\nPaper (GraspNet-1B, moving "
         "camera): MGTA 1.0, e_trans 0.22-0.28 cm, e_rot 3.28-3.68 deg; real robot 5 Hz.\n")
+    print(md.read_text())
+    return 0
+
+
+def bench_dynamic(args: argparse.Namespace, out: Path) -> int:
+    """Grasp success on a moving object: the tracked grasp vs the first plan's vs a new
+    plan, against a live stack (started here when none answers)."""
+    from adavlg.client import GraspClient
+    from services.runtime.config import gateway_http_url, service_addr
+    from services.stack import running_stack
+    from sim_harness.dynamic import MOTIONS, run_dynamic_bench, summarise, table_markdown
+
+    hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
+    split = args.split or "heldout"
+    if split == "train":
+        raise SystemExit("--split: validation or heldout")
+    records_path = out.with_suffix(".trials.jsonl")
+    rows = []
+    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
+                                           timeout_s=120) as client:
+        for hand in hands:
+            for motion in MOTIONS:
+                rows.append(summarise(run_dynamic_bench(client, hand, split, args.scenes,
+                                                        args.seed, motion, records_path)))
+    result = {"bench": "dynamic", **run_provenance(), "seed": args.seed,
+              "command": " ".join(["adavlg", "bench", "dynamic", *args.argv_tail]),
+              "rows": rows}
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    md = out.with_suffix(".md")
+    md.write_text(
+        "# Dynamic grasping (PyBullet)\n\n"
+        f"`{result['command']}` at commit `{result['commit'][:12]}`; per scene one object "
+        "planned on (TrackGrasp), the scene moved (conveyor 2-5 cm/s, or a 3-5 cm / 15-25 "
+        "deg shove), then stopped and grasped: 'tracked' executes the last update's top "
+        "grasp, 'static' the first plan's, 'replan' a fresh plan's on the last frame. "
+        "Success = the object lifted.\n\n" + table_markdown(rows) + "\n\nPaper (real "
+        "robot): conveyor functional grasping at 5 Hz updates; disturbances 89.7 %.\n")
     print(md.read_text())
     return 0
 
@@ -912,7 +951,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("bench", help="run a benchmark, write docs/results/NAME.json and .md")
     p.add_argument("bench_name", choices=["mapper", "clutter", "e2e", "type-priors", "scorer",
-                                          "functionality", "language", "tracking"])
+                                          "functionality", "language", "tracking",
+                                          "dynamic"])
     p.add_argument("--weights", default=DEFAULT_WEIGHTS,
                    help="scorer: the joint model; single_<hand>.pt and loho_<hand>.pt beside it "
                         "are the single-hand and leave-one-hand-out models")

@@ -369,13 +369,17 @@ class Tracker:
         opts = self.options
         if self.state is not TrackState.LOST:
             T_pred = self._predict(stamp_s)
-            # Without a velocity yet (the first update, or after a reacquisition) the guess
-            # is where the object was: search wider and longer.
-            search = opts if len(self._history) >= 2 else replace(
-                opts, crop_margin_m=2 * opts.crop_margin_m,
-                iterations=2 * opts.iterations)
-            est = estimate_pose(self.target, frame, T_pred, T_pred, search,
+            est = estimate_pose(self.target, frame, T_pred, T_pred, opts,
                                 scoring_points_m=self.scoring_points_m)
+            if len(self._history) < 2:
+                # No velocity yet (the first update, or after a reacquisition): the guess is
+                # where the object was, so also search a doubled crop for twice as long and
+                # keep the more confident estimate (the wide search alone lets neighbours
+                # pull a target in clutter; the narrow one alone loses fast objects).
+                wide = estimate_pose(self.target, frame, T_pred, T_pred, replace(
+                    opts, crop_margin_m=2 * opts.crop_margin_m, iterations=2 * opts.iterations),
+                    scoring_points_m=self.scoring_points_m)
+                est = max(est, wide, key=lambda e: e.confidence)
             # Measured at the target: a turn in place moves T's translation by 2 sin(θ/2)|c|.
             c0 = self.target.centroid_m
             step = (est.T_0_t[:3, :3] - T_pred[:3, :3]) @ c0 + est.T_0_t[:3, 3] - T_pred[:3, 3]
