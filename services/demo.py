@@ -42,10 +42,11 @@ def run_demo(out_dir: str = "docs/demo", timeout_s: float = 90.0) -> int:
         print(f"\ndemo: all backends SERVING after {time.monotonic() - t0:.1f} s: "
               f"{ready.backends}")
         print(f"demo: gateway gRPC health: {client.grpc_health('adavlg.v1.GraspService')}")
-        from services.demo_jobs import functional_job, main_job
+        from services.demo_jobs import dynamic_job, functional_job, main_job
 
         code = main_job(client, Path(out_dir))
-        return functional_job(client, Path(out_dir)) or code
+        code = functional_job(client, Path(out_dir)) or code
+        return dynamic_job(client, Path(out_dir)) or code
     finally:
         client.close()
         code = _stop_stack(stack)

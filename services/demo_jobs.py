@@ -5,6 +5,8 @@ A seeded held-out cluttered scene is made in the PyBullet harness; its five RGB-
 built-in hand, Allegro first. Outcomes and per-stage timings are printed and PNGs written: the
 scene with the chosen grasp drawn, and the executed lift. Then mode ``functional``: three
 instructions on a held-out scene of a mug, a knife and a bottle, one per multi-finger hand.
+Last, mode ``dynamic``: the mug instruction planned, then that scene carried on a conveyor
+while the grasps follow it over gRPC ``TrackGrasp``.
 """
 
 from __future__ import annotations
@@ -142,3 +144,79 @@ def functional_job(client: GraspClient, out_dir: Path) -> int:
         finally:
             world.close()
     return 1 if errors else 0
+
+
+DYNAMIC_TASK = ("dh3", "grasp the mug to pour water")
+
+
+def dynamic_job(client: GraspClient, out_dir: Path) -> int:
+    """Mode dynamic: the functional plan, then the scene on a conveyor (4 cm/s, turning
+    10 deg/s) for six frames at 5 Hz; each update's grasps against the true motion, and the
+    tracked top grasp executed where the mug ended up."""
+    from sim_harness.tracking import FRAME_DT_S, FRAMES, _matrix_to_xyzw, scene_motion
+    from sim_harness.tracking_metrics import ground_truth_grasps, pose_errors
+
+    hand, instruction = DYNAMIC_TASK
+    if hand not in {h["name"] for h in client.list_hands()}:
+        return 0
+    scene = SceneGenerator(DEMO_SPLIT).generate(DEMO_LEVEL, FUNCTIONAL_SEED, objects=[
+        ObjectSpec(kind, seed, DEMO_SPLIT) for kind, seed in FUNCTIONAL_OBJECTS])
+    print(f"\ndemo: mode dynamic (gRPC TrackGrasp), the same scene on a conveyor; {hand}, "
+          f"\"{instruction}\"; oracle inputs: none\n")
+    world = load_scene_world(scene)
+    try:
+        frames = [render(world.client_id, c) for c in scene.cameras]
+        bodies = list(world.object_ids)
+        T0 = {b: world.T_world_object(b) for b in bodies}
+        try:
+            stream = client.track(views_from_frames(frames), hand, instruction=instruction,
+                                  max_candidates=16)
+        except AdavlgError as exc:
+            print(f"  error: {exc}")
+            return 1
+        with stream:
+            plan = stream.plan
+            if not stream.tracking:
+                print(f"  no grasp to track ({plan.empty_reason})")
+                return 0
+            g0 = plan.grasps[0]
+            c = g0.source.contact_point_m
+            body = target_body(world, np.array([c.x, c.y, c.z]))
+            print(f"  plan: {len(plan)} grasps on the {world.objects[body].spec.kind} "
+                  f"({plan.target_object!r}, part {plan.functional_part!r}) in "
+                  f"{plan.total_ms:.0f} ms")
+            centre = np.mean([T0[b][:3, 3] for b in bodies], axis=0) * [1, 1, 0]
+            update = None
+            for k in range(1, FRAMES):
+                M = scene_motion(k * FRAME_DT_S, centre, np.array([0.04, 0.0, 0.0]),
+                                 np.radians(10.0))
+                for b in bodies:
+                    T = M @ T0[b]
+                    world.set_pose(b, T[:3, 3], _matrix_to_xyzw(T[:3, :3]))
+                frames = [render(world.client_id, cam) for cam in scene.cameras]
+                stream.send(views_from_frames(frames), stamp_s=k * FRAME_DT_S)
+                update = stream.recv()
+                if update is None:
+                    print("  the stream ended early")
+                    return 1
+                truth = ground_truth_grasps(T0[body], world.T_world_object(body),
+                                            plan.T_world_base[:1])
+                e_t, e_r = pose_errors(update.T_world_base[:1], truth)
+                print(f"  frame {update.seq}: {update.state:<10} confidence "
+                      f"{update.confidence:.2f}  top grasp off by {e_t[0] * 100:.2f} cm / "
+                      f"{e_r[0]:.1f} deg  (tracker {update.stage_ms.get('frame', 0):.0f} ms)")
+        assert update is not None
+        if update.state == "lost":
+            print("  the track was lost: the robot would not follow")
+            return 0
+        asset = HandAsset.from_api(client.get_hand(hand))
+        command = GraspCommand.from_proto(update.grasps[0])
+        picture = out_dir / f"{hand}_dynamic.png"
+        draw_grasp_png(world, asset, command, frames, picture, command.T_world_base[:3, 3])
+        obstacles = [world.table_id, world.plane_id, *(b for b in bodies if b != body)]
+        outcome = execute_grasp(world.client_id, asset, command, body, obstacles)
+        print(f"  tracked top grasp executed after the mug moved: {outcome.outcome}, lift "
+              f"{outcome.lift_height_m:+.3f} m; picture: {picture}")
+        return 0
+    finally:
+        world.close()
