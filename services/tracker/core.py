@@ -74,6 +74,9 @@ class TrackerOptions:
     # view 0); docs/results/tracking.md reports the states the validation clips reached.
     lost_confidence: float = 0.35
     reacquire_confidence: float = 0.5
+    # Below: the wide search runs too. On validation shoves it cut lost frames 16 -> 3 of
+    # 144; conveyor frames fall below it 6 times in 144.
+    doubt_confidence: float = 0.8
     # Pose change between two frames, above which the estimate is refused as a jump.
     max_step_translation_m: float = 0.10
     voxel_size_m: float = 0.004
@@ -371,11 +374,12 @@ class Tracker:
             T_pred = self._predict(stamp_s)
             est = estimate_pose(self.target, frame, T_pred, T_pred, opts,
                                 scoring_points_m=self.scoring_points_m)
-            if len(self._history) < 2:
-                # No velocity yet (the first update, or after a reacquisition): the guess is
-                # where the object was, so also search a doubled crop for twice as long and
-                # keep the more confident estimate (the wide search alone lets neighbours
-                # pull a target in clutter; the narrow one alone loses fast objects).
+            if len(self._history) < 2 or est.confidence < opts.doubt_confidence:
+                # No velocity yet (the first update, or after a reacquisition), or a doubtful
+                # estimate (a shove the velocity did not predict): also search a doubled crop
+                # for twice as long and keep the more confident estimate (the wide search
+                # alone lets neighbours pull a target in clutter; the narrow one alone loses
+                # fast objects).
                 wide = estimate_pose(self.target, frame, T_pred, T_pred, replace(
                     opts, crop_margin_m=2 * opts.crop_margin_m, iterations=2 * opts.iterations),
                     scoring_points_m=self.scoring_points_m)

@@ -601,7 +601,7 @@ class GraspClient:
             req.table_z_m = float(z_m)
         _constrain(req.constraints, grasp_types, max_candidates, approach_cone_axis,
                    max_approach_angle_deg)
-        return req
+        return self.plan_request(req, request_id)
 
 
     # --- plan history (the gateway keeps its newest plans) ------------------------------------
