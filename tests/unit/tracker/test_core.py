@@ -163,6 +163,28 @@ def test_a_confident_turn_in_place_is_not_a_jump(monkeypatch: pytest.MonkeyPatch
     np.testing.assert_allclose(update.T_0_t, T)
 
 
+def test_a_doubtful_estimate_gets_the_wide_search_too(monkeypatch: pytest.MonkeyPatch) -> None:
+    points = np.random.default_rng(0).normal(scale=0.03, size=(200, 3)).astype(np.float32)
+    tracker = Tracker(TrackTarget(points, np.ones((200, 8), np.float32)))
+    calls: list[float] = []
+    shoved = se3(np.eye(3), np.array([0.04, 0.0, 0.0]))
+
+    def fake(target, frame, T_init, T_prior, options, iterations=None, scoring_points_m=None):
+        calls.append(options.crop_margin_m)
+        wide = options.crop_margin_m > TrackerOptions().crop_margin_m
+        # the narrow search finds a poor fit; the wide one the shoved object
+        return PoseEstimate(shoved if wide else np.eye(4), 0.9 if wide else 0.5, 1.0, 1.0,
+                            1.0, 200, 30)
+
+    monkeypatch.setattr("services.tracker.core.estimate_pose", fake)
+    frame = Frame(None, np.zeros((0, 3), np.float32), None)
+    for k in range(1, 4):
+        update = tracker.update(frame, 0.2 * k)
+        assert update.state is TrackState.TRACKING and update.confidence == 0.9
+    assert len(calls) == 6  # narrow then wide, every frame, because the narrow one doubts
+    np.testing.assert_allclose(update.T_0_t, shoved)
+
+
 # --- tracking a rendered scene ---------------------------------------------------------------
 @dataclass
 class TrackScene:
