@@ -14,10 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from adavlg.client import GraspClient, cgr_array
+from adavlg.client import cgr_array
 from services.commands import run_provenance
-from services.runtime.config import gateway_http_url, service_addr
-from services.stack import running_stack
+from services.stack import stack_client
 from sim_harness.cameras import render
 from sim_harness.loop import views_from_frames
 from sim_harness.scenes import generate_scene, load_scene_world
@@ -42,8 +41,7 @@ def run_e2e_bench(out: Path, repeats: int = 20, hand: str = "allegro") -> int:
         world.close()
     views = views_from_frames(frames)
     rows = []
-    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
-                                           timeout_s=120) as client:
+    with stack_client() as client:
         for n_views in (1, 5):
             subset = views[-1:] if n_views == 1 else views  # the top-down view alone
             client.plan(subset, hand, max_candidates=64)  # warm-up

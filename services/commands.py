@@ -257,9 +257,7 @@ def bench_functionality(args: argparse.Namespace, out: Path) -> int:
 def bench_language(args: argparse.Namespace, out: Path) -> int:
     """Paper Table 3 in PyBullet: instructions naming objects of cluttered scenes, mode
     functional against a live stack (started here when none answers)."""
-    from adavlg.client import GraspClient
-    from services.runtime.config import gateway_http_url, service_addr
-    from services.stack import running_stack
+    from services.stack import stack_client
     from sim_harness.language import run_language_bench, table_markdown
 
     hands = (args.hand or "dh3,allegro,inspire,parallel").split(",")
@@ -268,8 +266,7 @@ def bench_language(args: argparse.Namespace, out: Path) -> int:
         raise SystemExit("--split: validation or heldout (train objects taught the models)")
     records_path = out.with_suffix(".trials.jsonl")
     rows = []
-    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
-                                           timeout_s=120) as client:
+    with stack_client() as client:
         for hand in hands:
             summary, _ = run_language_bench(client, hand, split, args.scenes, args.seed,
                                             records_path=records_path)
@@ -293,9 +290,7 @@ def bench_language(args: argparse.Namespace, out: Path) -> int:
 def bench_tracking(args: argparse.Namespace, out: Path) -> int:
     """Paper Table 4 in PyBullet: clips of moving cluttered scenes, 2-3 objects tracked at
     once over gRPC TrackGrasp against a live stack (started here when none answers)."""
-    from adavlg.client import GraspClient
-    from services.runtime.config import gateway_http_url, service_addr
-    from services.stack import running_stack
+    from services.stack import stack_client
     from sim_harness.tracking import (
         FRAME_DT_S,
         FRAMES,
@@ -312,8 +307,7 @@ def bench_tracking(args: argparse.Namespace, out: Path) -> int:
         raise SystemExit("--split: validation or heldout")
     records_path = out.with_suffix(".clips.jsonl")
     rows = []
-    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
-                                           timeout_s=120) as client:
+    with stack_client() as client:
         for profile in PROFILES:
             rows.append(summarise(run_tracking_bench(client, hand, split, args.scenes,
                                                      args.seed, profile, records_path)))
@@ -341,9 +335,7 @@ def bench_tracking(args: argparse.Namespace, out: Path) -> int:
 def bench_dynamic(args: argparse.Namespace, out: Path) -> int:
     """Grasp success on a moving object: the tracked grasp vs the first plan's vs a new
     plan, against a live stack (started here when none answers)."""
-    from adavlg.client import GraspClient
-    from services.runtime.config import gateway_http_url, service_addr
-    from services.stack import running_stack
+    from services.stack import stack_client
     from sim_harness.dynamic import MOTIONS, run_dynamic_bench, summarise, table_markdown
 
     hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
@@ -352,8 +344,7 @@ def bench_dynamic(args: argparse.Namespace, out: Path) -> int:
         raise SystemExit("--split: validation or heldout")
     records_path = out.with_suffix(".trials.jsonl")
     rows = []
-    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
-                                           timeout_s=120) as client:
+    with stack_client() as client:
         for hand in hands:
             for motion in MOTIONS:
                 rows.append(summarise(run_dynamic_bench(client, hand, split, args.scenes,
@@ -377,9 +368,7 @@ def bench_dynamic(args: argparse.Namespace, out: Path) -> int:
 
 def bench_type_priors(args: argparse.Namespace, out: Path) -> int:
     """Per-type grasp reliability on training objects; feeds the pre-scorer ranking."""
-    from adavlg.client import GraspClient
-    from services.runtime.config import gateway_http_url, service_addr
-    from services.stack import running_stack
+    from services.stack import stack_client
     from sim_harness.calibrate import calibrate_hand, calibration_document
 
     if args.split not in (None, "train"):
@@ -389,8 +378,7 @@ def bench_type_priors(args: argparse.Namespace, out: Path) -> int:
     hands = (args.hand or "parallel,dh3,allegro,inspire").split(",")
     seed = args.seed if args.seed < 1_000_000 else 0  # training scene seeds
     results = {}
-    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
-                                           timeout_s=120) as client:
+    with stack_client() as client:
         for hand in hands:
             results[hand] = calibrate_hand(client, hand, args.scenes, seed,
                                            level=args.level or "random")

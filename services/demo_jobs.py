@@ -153,7 +153,7 @@ def dynamic_job(client: GraspClient, out_dir: Path) -> int:
     """Mode dynamic: the functional plan, then the scene on a conveyor (4 cm/s, turning
     10 deg/s) for six frames at 5 Hz; each update's grasps against the true motion, and the
     tracked top grasp executed where the mug ended up."""
-    from sim_harness.tracking import FRAME_DT_S, FRAMES, _matrix_to_xyzw, scene_motion
+    from sim_harness.tracking import FRAME_DT_S, FRAMES, place_objects, scene_motion
     from sim_harness.tracking_metrics import ground_truth_grasps, pose_errors
 
     hand, instruction = DYNAMIC_TASK
@@ -188,11 +188,9 @@ def dynamic_job(client: GraspClient, out_dir: Path) -> int:
             centre = np.mean([T0[b][:3, 3] for b in bodies], axis=0) * [1, 1, 0]
             update = None
             for k in range(1, FRAMES):
-                M = scene_motion(k * FRAME_DT_S, centre, np.array([0.04, 0.0, 0.0]),
-                                 np.radians(10.0))
-                for b in bodies:
-                    T = M @ T0[b]
-                    world.set_pose(b, T[:3, 3], _matrix_to_xyzw(T[:3, :3]))
+                place_objects(world, T0, scene_motion(k * FRAME_DT_S, centre,
+                                                      np.array([0.04, 0.0, 0.0]),
+                                                      np.radians(10.0)))
                 frames = [render(world.client_id, cam) for cam in scene.cameras]
                 stream.send(views_from_frames(frames), stamp_s=k * FRAME_DT_S)
                 update = stream.recv()

@@ -37,6 +37,15 @@ def _await_ready(client: GraspClient, proc: subprocess.Popen[bytes], timeout_s: 
 
 
 @contextmanager
+def stack_client(timeout_s: float = 120.0) -> Iterator[GraspClient]:
+    """A client of the configured stack (`running_stack`: started here when none answers),
+    with ``timeout_s`` per call."""
+    with running_stack() as _, GraspClient(gateway_http_url(), service_addr("gateway"),
+                                           timeout_s=timeout_s) as client:
+        yield client
+
+
+@contextmanager
 def running_stack(timeout_s: float = 120.0, env: dict[str, str] | None = None,
                   ) -> Iterator[bool]:
     """Yield True when this call started the stack (and stops it afterwards); ``env`` adds

@@ -30,7 +30,7 @@ from sim_harness.cameras import render
 from sim_harness.execution import GraspCommand, HandAsset, execute_grasp
 from sim_harness.loop import append_record, stack_down, target_body, views_from_frames
 from sim_harness.scenes import GeneratorSettings, SceneGenerator, load_scene_world
-from sim_harness.tracking import FRAME_DT_S, FRAMES, LEVEL, _matrix_to_xyzw, pick_pixel
+from sim_harness.tracking import FRAME_DT_S, FRAMES, LEVEL, pick_pixel, place_objects
 from sim_harness.tracking import scene_motion as turn_and_move
 
 MOTIONS = ("conveyor", "push")
@@ -106,9 +106,7 @@ def run_trial(client: GraspClient, asset: HandAsset, split: str, seed: int, moti
             centre = np.mean([T0[b][:3, 3] for b in bodies], axis=0) * [1, 1, 0]
             update = None
             for M in motion_of(motion, rng, centre):
-                for b in bodies:
-                    T = M @ T0[b]
-                    world.set_pose(b, T[:3, 3], _matrix_to_xyzw(T[:3, :3]))
+                place_objects(world, T0, M)
                 last_frames = [render(world.client_id, cam) for cam in scene.cameras]
                 stream.send(views_from_frames(last_frames))
                 update = stream.recv()
@@ -135,8 +133,7 @@ def run_trial(client: GraspClient, asset: HandAsset, split: str, seed: int, moti
             if g is None:
                 rec.outcomes[policy] = "lost" if policy == "tracked" else "no_candidate"
                 continue
-            for b in bodies:
-                world.set_pose(b, final[b][:3, 3], _matrix_to_xyzw(final[b][:3, :3]))
+            place_objects(world, final)
             obstacles = [world.table_id, world.plane_id, *(b for b in bodies if b != body)]
             result = execute_grasp(world.client_id, asset, GraspCommand.from_proto(g), body,
                                    obstacles)

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from adavlg.client import AdavlgError, GraspClient, TrackStream
+from adavlg.codecs import matrix_to_quat_xyzw
 from sim_harness.cameras import render
 from sim_harness.loop import append_record, stack_down, target_body, views_from_frames
 from sim_harness.scenes import GeneratorSettings, SceneGenerator, load_scene_world
@@ -34,6 +35,7 @@ from sim_harness.tracking_metrics import (
     ground_truth_grasps,
     identity_errors,
 )
+from sim_harness.world import World
 
 FRAMES = 7  # the paper's clip length: the plan's frame and six updates
 FRAME_DT_S = 0.2  # 5 Hz, the paper's real-robot update rate
@@ -102,10 +104,12 @@ def pick_pixel(frames: list[Any], body: int) -> tuple[int, int, int] | None:
     return view, int(u), int(v)
 
 
-def _matrix_to_xyzw(R: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_matrix(R).as_quat()
+def place_objects(world: World, T_world_objects: dict[int, np.ndarray],
+                  M: np.ndarray | None = None) -> None:
+    """Teleport every object ``b`` to ``M @ T_world_objects[b]`` (to its pose when no M)."""
+    for b, T_b in T_world_objects.items():
+        T = T_b if M is None else M @ T_b
+        world.set_pose(b, T[:3, 3], matrix_to_quat_xyzw(T[:3, :3]))
 
 
 def run_clip(client: GraspClient, hand: str, split: str, seed: int, profile: str,
@@ -162,10 +166,8 @@ def run_clip(client: GraspClient, hand: str, split: str, seed: int, profile: str
         static: list[list[FrameGrasps]] = [[] for _ in streams]
         truth: list[list[FrameGrasps]] = [[] for _ in streams]
         for k in range(1, FRAMES):
-            M = scene_motion(k * FRAME_DT_S, centre, velocity, np.radians(turn_deg))
-            for b in bodies:
-                T = M @ T0[b]
-                world.set_pose(b, T[:3, 3], _matrix_to_xyzw(T[:3, :3]))
+            place_objects(world, T0, scene_motion(k * FRAME_DT_S, centre, velocity,
+                                                  np.radians(turn_deg)))
             views = views_from_frames([render(world.client_id, c) for c in scene.cameras])
             sent = []
             for stream, *_ in streams:

@@ -12,7 +12,7 @@ from pathlib import Path
 import grpc
 import numpy as np
 
-from adavlg.codecs import FieldViolation, InvalidArgumentError, to_ndarray, vec3, vec3_to_array
+from adavlg.codecs import FieldViolation, InvalidArgumentError, to_ndarray, vec3
 from adavlg.v1 import perception_pb2 as pb
 from adavlg.v1 import perception_pb2_grpc as pb_grpc
 from services.perception.cache import SceneCache
@@ -30,11 +30,10 @@ from services.perception.grounding import (
     read_instances,
 )
 from services.perception.instances import DEFAULT_SEGMENTATION, check_segmentation
-from services.perception.views import decode_views
+from services.perception.views import decode_views, decode_workspace
 from services.runtime.config import env_float, env_int, env_str
 from services.runtime.errors import NotFoundError, UnimplementedError
 from services.runtime.interceptors import current_request_id
-from services.runtime.limits import check_scene_extent
 from services.runtime.server import ServiceDefinition
 
 
@@ -53,12 +52,8 @@ def decode_options(request: pb.PerceiveRequest) -> PerceptionOptions:
     o = request.options
     opts = PerceptionOptions(segmentation=segmentation())
     if request.HasField("workspace"):
-        lo, hi = vec3_to_array(request.workspace.min_m), vec3_to_array(request.workspace.max_m)
-        if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
-            raise InvalidArgumentError.single("workspace", "need finite min_m < max_m per axis")
         # Refused here, before fusing: the mapper could not take the scene cloud anyway.
-        check_scene_extent(hi - lo, "workspace")
-        opts.workspace = (lo, hi)
+        opts.workspace = decode_workspace(request.workspace, "workspace")
     else:
         opts.workspace = DEFAULT_WORKSPACE_M
     if o.voxel_size_m:

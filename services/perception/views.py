@@ -9,8 +9,15 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from adavlg.codecs import InvalidArgumentError, from_ndarray, is_set, pose_to_matrix
+from adavlg.codecs import (
+    InvalidArgumentError,
+    from_ndarray,
+    is_set,
+    pose_to_matrix,
+    vec3_to_array,
+)
 from adavlg.v1 import types_pb2
+from services.runtime.limits import check_scene_extent
 
 
 @dataclass
@@ -103,3 +110,13 @@ def decode_views(views: list[types_pb2.CameraView], field: str = "views") -> lis
     if not views:
         raise InvalidArgumentError.single(field, "at least one view is required")
     return [decode_view(v, f"{field}[{i}]") for i, v in enumerate(views)]
+
+
+def decode_workspace(msg: types_pb2.Workspace, field: str) -> tuple[np.ndarray, np.ndarray]:
+    """A crop box -> (min_m, max_m), refused unless finite, min < max per axis, and no larger
+    than a scene the mapper can take."""
+    lo, hi = vec3_to_array(msg.min_m), vec3_to_array(msg.max_m)
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
+        raise InvalidArgumentError.single(field, "need finite min_m < max_m per axis")
+    check_scene_extent(hi - lo, field)
+    return lo, hi

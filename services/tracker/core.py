@@ -361,6 +361,17 @@ class Tracker:
         ratio = (stamp_s - s1) / dt if dt > 1e-6 else 1.0
         return extrapolate(T0, T1, float(np.clip(ratio, 0.0, 5.0)))
 
+    @classmethod
+    def from_reference(cls, points_m: np.ndarray, views: list[RgbdView], backbone: Backbone,
+                       options: TrackerOptions | None = None) -> Tracker:
+        """A tracker whose r_0 is sampled at ``points_m`` in the views of t = 0 (and whose
+        table is theirs)."""
+        opts = options or TrackerOptions()
+        ref = prepare_frame(views, backbone, opts)
+        tracker = cls(TrackTarget(points_m, describe(points_m, ref)), opts)
+        tracker.table = ref.table
+        return tracker
+
     def observe(self, views: list[RgbdView], backbone: Backbone) -> Frame:
         """``prepare_frame`` with the session's table (fitted once, on the first frame)."""
         frame = prepare_frame(views, backbone, self.options, self.table)

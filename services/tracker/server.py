@@ -24,17 +24,15 @@ from adavlg.codecs import (
     is_set,
     matrix_to_pose,
     poses_to_matrices,
-    vec3_to_array,
 )
 from adavlg.v1 import tracker_pb2 as pb
 from adavlg.v1 import tracker_pb2_grpc as pb_grpc
 from adavlg.v1 import types_pb2
 from services.perception.features import Backbone, make_backbone
 from services.perception.fusion import DEFAULT_WORKSPACE_M
-from services.perception.views import decode_views
+from services.perception.views import decode_views, decode_workspace
 from services.runtime.config import env_int
 from services.runtime.interceptors import current_request_id
-from services.runtime.limits import check_scene_extent
 from services.runtime.server import ServiceDefinition
 from services.tracker.core import (
     Frame,
@@ -43,9 +41,7 @@ from services.tracker.core import (
     TrackState,
     TrackTarget,
     TrackUpdate,
-    describe,
     move_grasps,
-    prepare_frame,
 )
 
 MAX_TARGET_POINTS = 200_000
@@ -83,15 +79,11 @@ def decode_target(init: pb.TrackInit, dim: int) -> tuple[np.ndarray, np.ndarray 
     return np.array(points, np.float32), np.array(desc, np.float32)
 
 
-def decode_workspace(init: pb.TrackInit) -> tuple[np.ndarray, np.ndarray]:
+def init_workspace(init: pb.TrackInit) -> tuple[np.ndarray, np.ndarray]:
+    """The crop of every frame: the plan's workspace, else the server default."""
     if not init.HasField("workspace"):
         return DEFAULT_WORKSPACE_M
-    lo = vec3_to_array(init.workspace.min_m)
-    hi = vec3_to_array(init.workspace.max_m)
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
-        raise InvalidArgumentError.single("init.workspace", "need finite min_m < max_m per axis")
-    check_scene_extent(hi - lo, "init.workspace")
-    return lo, hi
+    return decode_workspace(init.workspace, "init.workspace")
 
 
 def decode_grasps(grasps: list[types_pb2.HandGrasp]) -> tuple[np.ndarray, np.ndarray]:
@@ -116,8 +108,11 @@ class FrameCache:
         self._lock = threading.Lock()
 
     @staticmethod
-    def key(views: list[types_pb2.CameraView]) -> bytes:
-        h = hashlib.blake2b(digest_size=16)
+    def key(views: list[types_pb2.CameraView],
+            workspace: tuple[np.ndarray, np.ndarray]) -> bytes:
+        """The views' bytes and the crop their points were taken with."""
+        h = hashlib.blake2b(np.concatenate(workspace).astype(np.float64).tobytes(),
+                            digest_size=16)
         for v in views:
             h.update(v.SerializeToString(deterministic=True))
         return h.digest()
@@ -131,7 +126,12 @@ class FrameCache:
                 if frame is not None:
                     self._frames.move_to_end(key)
                     return frame
-            frame = make()
+            try:
+                frame = make()
+            except BaseException:
+                with self._lock:
+                    self._busy.pop(key, None)
+                raise
             with self._lock:
                 self._frames[key] = frame
                 while len(self._frames) > self.max_entries:
@@ -179,15 +179,14 @@ class Session:
                    if frame.HasField("stamp") else time.monotonic())
         if self.tracker is None:
             # No r_0 was given: this frame is t = 0 (the client said so by sending none).
-            views = decode_views(list(frame.views), f"{field}.views")
-            ref = prepare_frame(views, self.backbone, self.options)
-            self.tracker = Tracker(TrackTarget(self.points_m, describe(self.points_m, ref)),
-                                   self.options)
-            self.tracker.table = ref.table
+            self.tracker = Tracker.from_reference(
+                self.points_m, decode_views(list(frame.views), f"{field}.views"),
+                self.backbone, self.options)
             return self.response(frame.seq, None, dropped, (time.perf_counter() - t0) * 1000)
         tracker = self.tracker
         # Identical bytes were validated when first decoded: a cache hit needs no decoding.
-        prepared = self.frames.get(FrameCache.key(list(frame.views)), lambda: tracker.observe(
+        key = FrameCache.key(list(frame.views), self.options.workspace)
+        prepared = self.frames.get(key, lambda: tracker.observe(
             decode_views(list(frame.views), f"{field}.views"), self.backbone))
         if tracker.table is None:
             tracker.table = prepared.table
@@ -214,15 +213,14 @@ class TrackerServicer(pb_grpc.TrackerServiceServicer):
         assert self.backbone is not None, "load() runs before the first call"
         points, desc = decode_target(init, self.backbone.dim)
         base, pre = decode_grasps(list(init.grasps))
-        options = replace(self.options, workspace=decode_workspace(init))
+        options = replace(self.options, workspace=init_workspace(init))
         tracker = None
         if desc is not None:
             tracker = Tracker(TrackTarget(points, desc), options)
         elif init.reference_views:
-            views = decode_views(list(init.reference_views), "init.reference_views")
-            ref = prepare_frame(views, self.backbone, options)
-            tracker = Tracker(TrackTarget(points, describe(points, ref)), options)
-            tracker.table = ref.table
+            tracker = Tracker.from_reference(
+                points, decode_views(list(init.reference_views), "init.reference_views"),
+                self.backbone, options)
         return Session(tracker, points, list(init.grasps), base, pre, self.backbone,
                        options, self.frames)
 
