@@ -67,9 +67,13 @@ class LanguageRecord:
     inferred_part: str = ""
     inferred_types: list[str] = field(default_factory=list)
     grasp_type: str = ""
+    score: float = 0.0  # the executed grasp's score (beta when the scorer ranked)
     lift_height_m: float = 0.0
     plan_ms: float = 0.0
     request_id: str = ""
+    instance_id: int = 0  # the perceived instance grounding chose
+    empty_reason: str = ""  # why the plan had no grasp
+    grounding_note: str = ""  # grounding's step: ambiguity, fallbacks taken
 
 
 def contact_part(world: Any, body: int, contact_m: np.ndarray) -> str:
@@ -84,12 +88,16 @@ def contact_part(world: Any, body: int, contact_m: np.ndarray) -> str:
     return names[int(np.argmin(d))]
 
 
+def instruction_for(kind: str, seed: int, index: int) -> tuple[str, frozenset[str]]:
+    """The instruction naming object ``index`` of scene ``seed``, and the parts it asks for."""
+    templates = TEMPLATES[kind]
+    return templates[(seed + index) % len(templates)]
+
+
 def run_trial(client: GraspClient, asset: HandAsset, split: str, seed: int, index: int,
               scene: Any) -> LanguageRecord:
-    placed = scene.objects[index]
-    kind = placed.spec.kind
-    templates = TEMPLATES[kind]
-    instruction, parts = templates[(seed + index) % len(templates)]
+    kind = scene.objects[index].spec.kind
+    instruction, parts = instruction_for(kind, seed, index)
     rec = LanguageRecord(asset.name, split, seed, index, kind, instruction, "no_candidate")
     world = load_scene_world(scene)
     try:
@@ -102,10 +110,13 @@ def run_trial(client: GraspClient, asset: HandAsset, split: str, seed: int, inde
         rec.request_id = result.request_id
         rec.inferred_object, rec.inferred_part = result.target_object, result.functional_part
         rec.inferred_types = result.inferred_grasp_types
+        rec.instance_id, rec.empty_reason = result.target_instance_id, result.empty_reason
+        rec.grounding_note = "; ".join(st["answer"] for st in result.reasoning
+                                       if st["name"] == "grounding")
         if not len(result):
             return rec
         g = result.grasps[0]
-        rec.grasp_type = g.grasp_type
+        rec.grasp_type, rec.score = g.grasp_type, g.score
         contact = np.array([g.source.contact_point_m.x, g.source.contact_point_m.y,
                             g.source.contact_point_m.z])
         body = target_body(world, contact)
@@ -156,8 +167,9 @@ def run_language_bench(client: GraspClient, hand: str, split: str, scenes: int, 
                         print(file=sys.stderr)
                         raise
                     kind = scene.objects[index].spec.kind
-                    rec = LanguageRecord(hand, split, s, index, kind, "", "no_candidate",
-                                         request_id=exc.request_id)
+                    rec = LanguageRecord(hand, split, s, index, kind,
+                                         instruction_for(kind, s, index)[0], "no_candidate",
+                                         request_id=exc.request_id, empty_reason=str(exc))
                 if records_path is not None:
                     append_record(records_path, rec)
             records.append(rec)

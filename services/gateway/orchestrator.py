@@ -191,7 +191,11 @@ class GraspPlanner:
         if scene.empty_reason:
             return self._empty_scene(request, scene, perception_ms)
         stage_ms = {"perception": perception_ms}
-        labels = sorted({i.label for i in scene.instances if i.label})
+        # Perception's labels and the categories each instance may also be: an instruction
+        # naming a misread object ("the cup", read as a box) then names a candidate, and
+        # grounding finds it by its whole category distribution.
+        labels = sorted({name for i in scene.instances
+                         for name in (i.label, *i.alternative_labels) if name})
         t0 = time.perf_counter()
         inferred = await self.backends.reasoner.Infer(
             reasoner_pb2.InferRequest(instruction=instruction, hand=request.hand,
@@ -233,33 +237,39 @@ class GraspPlanner:
             if types != allowed:
                 attempts.append((whole, allowed, "every allowed type anywhere on the object"))
         # The first attempt whose best grasp the scorer predicts stable (beta > 0.5) is
-        # planned; none: the first that has grasps at all. Without a scorer, the first with
-        # grasps. What each skipped attempt lacked is said in a step.
+        # planned; none: the one whose best grasp is likeliest to hold (the earlier on a tie),
+        # since a grasp on the part that drops serves no task. Without a scorer, the first
+        # with grasps. What each skipped attempt lacked is said in a step.
         tried: dict[str, float] = {}
         lacked: list[str] = []
-        first_with_grasps = None
+        best_unstable: tuple[float, tuple] | None = None
         chosen = None
         for k, (iface, grasp_types, plan_how) in enumerate(attempts):
             iface.grasp_types[:] = grasp_types
             response, stats = await self._base_policy(request, iface, scene.points_m,
                                                       scene.table_z_m, deadline, objects)
             plan = (k, response, stats, iface, plan_how)
-            if response.grasps and first_with_grasps is None:
-                first_with_grasps = plan
             scored = response.ranking in (types_pb2.RANKING_SCORER,
                                           types_pb2.RANKING_SCORER_TYPE_PRIOR)
             best_beta = max((g.score for g in response.grasps), default=0.0)
             if response.grasps and (not scored or best_beta > STABLE_BETA):
                 chosen = plan
                 break
+            if response.grasps and (best_unstable is None or best_beta > best_unstable[0]):
+                best_unstable = (best_beta, plan)
             lacked.append(f"none predicted stable (best beta {best_beta:.2f})"
                           if response.grasps else "no executable grasp")
             for name, ms in response.timings.stage_ms.items():
                 tried[f"{name}.attempt_{k + 1}"] = ms
-        k, response, stats, iface, how = chosen or first_with_grasps or plan
-        response.timings.stage_ms.update(tried)
+        k, response, stats, iface, how = chosen or (best_unstable[1] if best_unstable else plan)
+        response.timings.stage_ms.update(
+            {n: ms for n, ms in tried.items() if not n.endswith(f".attempt_{k + 1}")})
         fallback = ""
-        if k > 0:
+        if chosen is None and response.grasps:
+            fallback = (f"no attempt has a grasp predicted stable ({'; '.join(lacked)}); "
+                        f"planned the likeliest to hold: {how or 'the inferred types on the '}"
+                        f"{'' if how else part_name or 'object'}")
+        elif k > 0:
             fallback = (f"{', '.join(types) or 'any type'} on the {part_name or 'object'}: "
                         f"{lacked[0]}; planned with {how}")
         response.scene_id = scene.scene_id

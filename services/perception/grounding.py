@@ -223,6 +223,9 @@ PART_CGR_OPTIONS = CgrOptions()  # its width window
 PART_SLICE_M = 0.01
 PART_CGR_PROBABILITY = 0.5
 PART_APPROACH_TILTS_DEG = (0.0, -45.0, 45.0)
+# A slice's extreme along one axis, at the middle of the other, can lie in empty space (a
+# box's top and one side seen: an L-shaped section); such a pinch has nothing under the finger.
+PART_CONTACT_MAX_M = 0.01
 MIN_FUNCTIONAL_CGRS = 8  # none on the part: the MIN_FUNCTIONAL_CGRS nearest to it are kept
 _FILLER = frozenset(["the", "a", "an", "this", "that", "my", "your", "object", "thing", "one"])
 
@@ -346,14 +349,16 @@ def sample_part_cgrs(points_m: np.ndarray, part_rows: np.ndarray, instance_rows:
     # the contact's nearest part point stands for it (u_fun, the viewer)
     from scipy.spatial import cKDTree
 
-    _, nearest = cKDTree(pts).query(contact)
+    gap_m, nearest = cKDTree(pts).query(contact)
     centred = 1 - np.abs(np.arange(nb) - (nb - 1) / 2)[b_idx] / max(nb / 2, 1)
     prob = (PART_CGR_PROBABILITY * (0.5 + 0.5 * centred))[:, None] * np.cos(tilts / 2)[None]
-    return SceneCgrs(contact.astype(np.float32), approach.astype(np.float32),
-                     np.repeat(baseline, reps, axis=0).astype(np.float32),
-                     np.repeat(w, reps).astype(np.float32), prob.ravel().astype(np.float32),
-                     np.full(len(contact), instance_id, np.int32),
-                     part_rows[nearest].astype(np.int64))
+    keep = gap_m <= PART_CONTACT_MAX_M
+    return SceneCgrs(contact[keep].astype(np.float32), approach[keep].astype(np.float32),
+                     np.repeat(baseline, reps, axis=0)[keep].astype(np.float32),
+                     np.repeat(w, reps)[keep].astype(np.float32),
+                     prob.ravel()[keep].astype(np.float32),
+                     np.full(int(keep.sum()), instance_id, np.int32),
+                     part_rows[nearest[keep]].astype(np.int64))
 
 
 def ground(readings: list[InstanceReading], instance_ids: np.ndarray,

@@ -79,8 +79,10 @@ def decode_options(request: pb.PerceiveRequest) -> PerceptionOptions:
     return opts
 
 
-# An instance is labelled with the grounding model's category when it is at least this sure.
+# An instance is labelled with the grounding model's category when it is at least this sure;
+# other categories at least ALTERNATIVE_MIN_PROBABILITY likely are its alternative labels.
 LABEL_MIN_PROBABILITY = 0.5
+ALTERNATIVE_MIN_PROBABILITY = 0.15
 
 
 @dataclass
@@ -89,17 +91,24 @@ class CachedScene:
     readings: list[InstanceReading]  # empty without a grounding model
 
 
-def instance_labels(readings: list[InstanceReading]) -> dict[int, str]:
+def instance_labels(readings: list[InstanceReading]) -> dict[int, tuple[str, list[str]]]:
+    """Per instance: its label ("" when the model is unsure or calls it 'other') and the other
+    plausible categories, most probable first ('other' is never one)."""
     out = {}
     for r in readings:
-        k = int(np.argmax(r.category_probabilities))
-        if CATEGORIES[k] != "other" and r.category_probabilities[k] >= LABEL_MIN_PROBABILITY:
-            out[r.instance_id] = CATEGORIES[k]
+        p = np.asarray(r.category_probabilities)
+        order = np.argsort(-p, kind="stable")
+        k = int(order[0])
+        label = CATEGORIES[k] if CATEGORIES[k] != "other" and p[k] >= LABEL_MIN_PROBABILITY \
+            else ""
+        alternatives = [CATEGORIES[j] for j in order if p[j] >= ALTERNATIVE_MIN_PROBABILITY
+                        and CATEGORIES[j] not in ("other", label)]
+        out[r.instance_id] = (label, alternatives)
     return out
 
 
 def encode_scene(scene: Scene, scene_id: str,
-                 labels: dict[int, str] | None = None) -> pb.PerceiveResponse:
+                 labels: dict[int, tuple[str, list[str]]] | None = None) -> pb.PerceiveResponse:
     labels = labels or {}
     c = scene.cloud
     resp = pb.PerceiveResponse(
@@ -110,7 +119,8 @@ def encode_scene(scene: Scene, scene_id: str,
         instance_ids=to_ndarray(scene.instance_ids, "int32"), table_z_m=scene.table_z_m,
         instances=[pb.SceneInstance(instance_id=i.instance_id, point_count=i.point_count,
                                     centroid_m=vec3(i.centroid_m), extent_m=vec3(i.extent_m),
-                                    label=labels.get(i.instance_id, ""))
+                                    label=labels.get(i.instance_id, ("", []))[0],
+                                    alternative_labels=labels.get(i.instance_id, ("", []))[1])
                    for i in scene.instances])
     g = scene.cgrs
     resp.cgrs.contact_points_m.CopyFrom(to_ndarray(g.contact_points_m, "float32"))

@@ -28,8 +28,9 @@ def _cloud(n: int, inst: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Perception:
-    def __init__(self) -> None:
+    def __init__(self, alternatives: tuple[str, ...] = ()) -> None:
         self.ground_requests: list[perception_pb2.GroundRequest] = []
+        self.alternatives = list(alternatives)
 
     async def Perceive(self, request, **_):
         (p1, i1), (p2, i2) = _cloud(50, 1), _cloud(50, 2)
@@ -37,7 +38,8 @@ class _Perception:
         return perception_pb2.PerceiveResponse(
             scene_id="s1", points_m=to_ndarray(points), normals=to_ndarray(points * 0 + [0, 0, 1]),
             instance_ids=to_ndarray(ids), table_z_m=0.0,
-            instances=[perception_pb2.SceneInstance(instance_id=1, point_count=50, label="mug"),
+            instances=[perception_pb2.SceneInstance(instance_id=1, point_count=50, label="mug",
+                                                    alternative_labels=self.alternatives),
                        perception_pb2.SceneInstance(instance_id=2, point_count=50, label="")])
 
     async def Ground(self, request, **_):
@@ -97,10 +99,10 @@ class _Scorer:
                                         model_version="fake.pt@0")
 
 
-def _plan(mapper: _Mapper, scorer: _Scorer | None = None,
+def _plan(mapper: _Mapper, scorer: _Scorer | None = None, perception: _Perception | None = None,
           **fields) -> tuple[grasp_pb2.PlanGraspResponse, SimpleNamespace]:
-    backends = SimpleNamespace(perception=_Perception(), reasoner=_Reasoner(), mapper=mapper,
-                               scorer=scorer or _Scorer())
+    backends = SimpleNamespace(perception=perception or _Perception(), reasoner=_Reasoner(),
+                               mapper=mapper, scorer=scorer or _Scorer())
     planner = GraspPlanner(backends)  # type: ignore[arg-type]
     request = grasp_pb2.PlanGraspRequest(hand="allegro", mode=grasp_pb2.GRASP_MODE_FUNCTIONAL,
                                          views=[types_pb2.CameraView()], **fields)
@@ -183,9 +185,22 @@ def test_a_part_grasp_predicted_to_drop_gives_way_to_a_stable_one() -> None:
         "Ring, Tripod on the handle: none predicted stable (best beta 0.20)")
 
 
-def test_when_nothing_is_stable_the_functional_plan_stays() -> None:
-    response, b = _plan(_Mapper(), _Scorer([0.2, 0.3, 0.1, 0.1]),
+def test_when_nothing_is_stable_the_likeliest_to_hold_is_planned_and_said() -> None:
+    # attempts: part/inferred 0.2, part/all 0.3, object/inferred 0.1, object/all 0.25
+    response, b = _plan(_Mapper(), _Scorer([0.2, 0.3, 0.1, 0.25]),
                         instruction="grasp the mug to pour water")
     assert len(b.mapper.requests) == 4
-    assert response.grasps[0].score == pytest.approx(0.2)  # the first attempt's
-    assert all(s.name != "grounding" for s in response.target.steps)
+    assert response.grasps[0].score == pytest.approx(0.3)  # the second attempt's
+    assert list(b.mapper.requests[1].interface.grasp_types) == []  # every allowed type
+    step = response.target.steps[-1]
+    assert step.name == "grounding" and step.answer.startswith("no attempt has a grasp "
+                                                               "predicted stable")
+    assert step.answer.endswith("planned the likeliest to hold: every allowed type on the part")
+    assert "mapper.attempt_1" in response.timings.stage_ms
+    assert "mapper.attempt_2" not in response.timings.stage_ms  # it is the plan's own "mapper"
+
+
+def test_labels_an_instance_may_also_have_are_object_candidates() -> None:
+    _, b = _plan(_Mapper(), perception=_Perception(alternatives=("cup", "bowl")),
+                 instruction="pick up the cup")
+    assert list(b.reasoner.requests[0].object_candidates) == ["bowl", "cup", "mug"]

@@ -22,8 +22,10 @@ from services.perception.grounding import (
     phrase_categories,
     phrase_part,
     read_instances,
+    sample_part_cgrs,
     save_model,
 )
+from services.perception.server import instance_labels
 
 
 @pytest.fixture(scope="module")
@@ -162,3 +164,34 @@ def test_read_instances_gives_a_distribution_per_instance_and_part_per_point() -
     assert [r.instance_id for r in out] == [1, 2]
     assert all(np.isclose(r.category_probabilities.sum(), 1.0) for r in out)
     assert out[1].part_probabilities.shape == (70, len(PARTS))
+
+
+def test_part_cgrs_have_surface_under_the_contact() -> None:
+    """A 8 x 20 x 8 cm box seen from above and one side: sliced along its length, each
+    section is an L, and a section's extreme along one axis at the middle of the other is
+    empty space (most such pinches sat 2-4 cm off the box); none is placed there."""
+    rng = np.random.default_rng(1)
+    top = np.stack([rng.uniform(-0.04, 0.04, 1500), rng.uniform(-0.1, 0.1, 1500),
+                    np.full(1500, 0.08)], 1)
+    side = np.stack([np.full(1500, 0.04), rng.uniform(-0.1, 0.1, 1500),
+                     rng.uniform(0.0, 0.08, 1500)], 1)
+    points = np.concatenate([top, side])
+    rows = np.arange(len(points))
+    c = sample_part_cgrs(points, rows, rows, 1)
+    assert len(c) > 0
+    gap_m = np.linalg.norm(c.contact_points_m[:, None] - points[None], axis=2).min(axis=1)
+    assert gap_m.max() <= 0.01 + 1e-6  # a finger's contact on the seen surface
+    assert len(c.point_indices) == len(c) and (c.instance_ids == 1).all()
+
+
+def test_instances_list_the_categories_they_may_also_be() -> None:
+    def reading(inst: int, probs: dict[str, float]) -> InstanceReading:
+        p = np.zeros(len(CATEGORIES))
+        for name, v in probs.items():
+            p[CATEGORIES.index(name)] = v
+        return InstanceReading(inst, p, np.zeros((1, len(PARTS))), np.zeros(3))
+
+    labels = instance_labels([reading(1, {"box": 0.6, "cup": 0.3, "other": 0.1}),
+                              reading(2, {"mug": 0.4, "other": 0.35, "cup": 0.2, "bowl": 0.05}),
+                              reading(3, {"other": 0.9, "can": 0.1})])
+    assert labels == {1: ("box", ["cup"]), 2: ("", ["mug", "cup"]), 3: ("", [])}

@@ -34,18 +34,20 @@ class PerceiveRequest(_message.Message):
     def __init__(self, views: _Optional[_Iterable[_Union[_types_pb2.CameraView, _Mapping]]] = ..., workspace: _Optional[_Union[_types_pb2.Workspace, _Mapping]] = ..., options: _Optional[_Union[PerceiveOptions, _Mapping]] = ...) -> None: ...
 
 class SceneInstance(_message.Message):
-    __slots__ = ("instance_id", "point_count", "centroid_m", "extent_m", "label")
+    __slots__ = ("instance_id", "point_count", "centroid_m", "extent_m", "label", "alternative_labels")
     INSTANCE_ID_FIELD_NUMBER: _ClassVar[int]
     POINT_COUNT_FIELD_NUMBER: _ClassVar[int]
     CENTROID_M_FIELD_NUMBER: _ClassVar[int]
     EXTENT_M_FIELD_NUMBER: _ClassVar[int]
     LABEL_FIELD_NUMBER: _ClassVar[int]
+    ALTERNATIVE_LABELS_FIELD_NUMBER: _ClassVar[int]
     instance_id: int
     point_count: int
     centroid_m: _types_pb2.Vec3
     extent_m: _types_pb2.Vec3
     label: str
-    def __init__(self, instance_id: _Optional[int] = ..., point_count: _Optional[int] = ..., centroid_m: _Optional[_Union[_types_pb2.Vec3, _Mapping]] = ..., extent_m: _Optional[_Union[_types_pb2.Vec3, _Mapping]] = ..., label: _Optional[str] = ...) -> None: ...
+    alternative_labels: _containers.RepeatedScalarFieldContainer[str]
+    def __init__(self, instance_id: _Optional[int] = ..., point_count: _Optional[int] = ..., centroid_m: _Optional[_Union[_types_pb2.Vec3, _Mapping]] = ..., extent_m: _Optional[_Union[_types_pb2.Vec3, _Mapping]] = ..., label: _Optional[str] = ..., alternative_labels: _Optional[_Iterable[str]] = ...) -> None: ...
 
 class PerceiveResponse(_message.Message):
     __slots__ = ("request_id", "scene_id", "points_m", "normals", "colors", "descriptors", "instance_ids", "instances", "cgrs", "table_z_m", "timings", "empty_reason")
