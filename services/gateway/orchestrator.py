@@ -14,7 +14,7 @@ from pathlib import Path
 import grpc
 import numpy as np
 
-from adavlg.codecs import from_ndarray
+from adavlg.codecs import from_ndarray, is_set
 from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, reasoner_pb2, scorer_pb2, types_pb2
 from services.gateway import checks, compose
 from services.gateway.backends import Backends
@@ -233,6 +233,8 @@ class GraspPlanner:
             ids = from_ndarray(scene.instance_ids, "perception.instance_ids")
             whole = compose.slice_interface(scene, points, normals, ids, [grounded.instance_id])
             whole.object.CopyFrom(grounded.interface.object)
+            if is_set(grounded.object_cgrs.widths_m):  # the instance's own, denser CGRs
+                whole.cgrs.CopyFrom(grounded.object_cgrs)
             attempts.append((whole, types, "the inferred types anywhere on the object"))
             if types != allowed:
                 attempts.append((whole, allowed, "every allowed type anywhere on the object"))

@@ -207,6 +207,18 @@ def sample_footprint_cgrs(points: np.ndarray, instance_ids: np.ndarray, table_z_
                      inst_ids.astype(np.int32), np.full(len(width), -1, np.int64))
 
 
+def sample_instance_cgrs(points: np.ndarray, normals: np.ndarray, instance_ids: np.ndarray,
+                         instance_id: int, table_normal: np.ndarray | None, table_z_m: float,
+                         options: CgrOptions | None = None) -> SceneCgrs:
+    """The scene's samplers on one instance alone. A scene shares ``max_seeds`` among all its
+    instances (a few hundred each in clutter); here every seed lies on this one, and the
+    other instances' points still count against clearance."""
+    opts = options or CgrOptions()
+    only = np.where(instance_ids == instance_id, instance_ids, 0)
+    return merge_cgrs([sample_antipodal_cgrs(points, normals, only, table_normal, opts),
+                       sample_footprint_cgrs(points, only, table_z_m, opts)], opts.max_cgrs)
+
+
 def merge_cgrs(parts: list[SceneCgrs], max_cgrs: int) -> SceneCgrs:
     """Concatenate CGR sets and keep the ``max_cgrs`` most probable."""
     keep = [p for p in parts if len(p)]

@@ -238,9 +238,10 @@ class Grounding:
     part: str  # the part name the phrase was matched to; "" = the whole object
     rows: np.ndarray  # scene point indices of the instance
     part_probabilities: np.ndarray  # [len(rows)] u_fun per instance point
-    cgr_rows: np.ndarray  # indices into the scene CGRs whose contact lies on the part
+    cgr_rows: np.ndarray  # indices into ``cgrs`` (else the scene's) of those on the part
     part_cgrs: SceneCgrs  # CGRs sampled on the part alone (point_indices into the scene)
     note: str  # what a client should know (fallbacks taken), "" when none
+    cgrs: SceneCgrs | None = None  # the chosen instance's own CGRs, when resampled
 
 
 def _softmax(x: np.ndarray, temperature: float) -> np.ndarray:
@@ -364,11 +365,14 @@ def sample_part_cgrs(points_m: np.ndarray, part_rows: np.ndarray, instance_rows:
 def ground(readings: list[InstanceReading], instance_ids: np.ndarray,
            cgr_instance_ids: np.ndarray, cgr_point_indices: np.ndarray, object_phrase: str,
            part_phrase: str, embed: Embed, instance_id: int = 0,
-           points_m: np.ndarray | None = None) -> Grounding:
+           points_m: np.ndarray | None = None,
+           instance_cgrs: Callable[[int], SceneCgrs] | None = None) -> Grounding:
     """Choose the instance (``instance_id`` when the client named one) and its functional
-    CGRs: the scene CGRs on the part and, given the scene's points, CGRs sampled on the part
-    alone (`sample_part_cgrs`). ``embed``: texts -> unit vectors. Raises LookupError when the
-    scene has no instance (or not the named one)."""
+    CGRs: the CGRs on the part and, given the scene's points, CGRs sampled on the part alone
+    (`sample_part_cgrs`). The CGRs on the part are taken from the scene's
+    (``cgr_instance_ids``, ``cgr_point_indices``), or from ``instance_cgrs(instance_id)``, the
+    chosen instance's own, when given. ``embed``: texts -> unit vectors. Raises LookupError
+    when the scene has no instance (or not the named one)."""
     if not readings:
         raise LookupError("the scene has no object instance to ground in")
     ids = np.array([r.instance_id for r in readings])
@@ -401,6 +405,9 @@ def ground(readings: list[InstanceReading], instance_ids: np.ndarray,
         if part_phrase.strip():
             notes.append(f"part '{part_phrase}' is not one the grounding model knows; the whole "
                          "object was used")
+    own = instance_cgrs(int(reading.instance_id)) if instance_cgrs is not None else None
+    if own is not None:
+        cgr_instance_ids, cgr_point_indices = own.instance_ids, own.point_indices
     on_instance = np.flatnonzero(cgr_instance_ids == reading.instance_id)
     # u_fun at each CGR's contact point (its index into the scene cloud)
     where = np.full(len(instance_ids), -1, np.int64)
@@ -423,4 +430,4 @@ def ground(readings: list[InstanceReading], instance_ids: np.ndarray,
                      "kept")
     category = CATEGORIES[int(np.argmax(reading.category_probabilities))]
     return Grounding(int(reading.instance_id), round(confidence, 4), category, part, rows,
-                     u_fun.astype(np.float32), functional, on_part, "; ".join(notes))
+                     u_fun.astype(np.float32), functional, on_part, "; ".join(notes), own)

@@ -15,8 +15,9 @@ import numpy as np
 from adavlg.codecs import FieldViolation, InvalidArgumentError, to_ndarray, vec3
 from adavlg.v1 import perception_pb2 as pb
 from adavlg.v1 import perception_pb2_grpc as pb_grpc
+from adavlg.v1.types_pb2 import ContactGraspArray
 from services.perception.cache import SceneCache
-from services.perception.cgr import CgrOptions, SceneCgrs, merge_cgrs
+from services.perception.cgr import CgrOptions, SceneCgrs, merge_cgrs, sample_instance_cgrs
 from services.perception.core import PerceptionOptions, Scene, perceive
 from services.perception.features import Backbone, make_backbone
 from services.perception.fusion import DEFAULT_WORKSPACE_M
@@ -82,13 +83,14 @@ def decode_options(request: pb.PerceiveRequest) -> PerceptionOptions:
 # An instance is labelled with the grounding model's category when it is at least this sure;
 # other categories at least ALTERNATIVE_MIN_PROBABILITY likely are its alternative labels.
 LABEL_MIN_PROBABILITY = 0.5
-ALTERNATIVE_MIN_PROBABILITY = 0.15
+ALTERNATIVE_MIN_PROBABILITY = 0.05
 
 
 @dataclass
 class CachedScene:
     scene: Scene
     readings: list[InstanceReading]  # empty without a grounding model
+    cgr_options: CgrOptions  # as the scene was perceived with (Ground resamples with them)
 
 
 def instance_labels(readings: list[InstanceReading]) -> dict[int, tuple[str, list[str]]]:
@@ -107,6 +109,16 @@ def instance_labels(readings: list[InstanceReading]) -> dict[int, tuple[str, lis
     return out
 
 
+def encode_cgrs(cgrs: SceneCgrs, out: ContactGraspArray) -> None:
+    out.contact_points_m.CopyFrom(to_ndarray(cgrs.contact_points_m, "float32"))
+    out.approaches.CopyFrom(to_ndarray(cgrs.approaches, "float32"))
+    out.baselines.CopyFrom(to_ndarray(cgrs.baselines, "float32"))
+    out.widths_m.CopyFrom(to_ndarray(cgrs.widths_m, "float32"))
+    out.contact_probabilities.CopyFrom(to_ndarray(cgrs.probabilities, "float32"))
+    out.instance_ids.CopyFrom(to_ndarray(cgrs.instance_ids, "int32"))
+    out.point_indices.CopyFrom(to_ndarray(cgrs.point_indices, "int64"))
+
+
 def encode_scene(scene: Scene, scene_id: str,
                  labels: dict[int, tuple[str, list[str]]] | None = None) -> pb.PerceiveResponse:
     labels = labels or {}
@@ -122,14 +134,7 @@ def encode_scene(scene: Scene, scene_id: str,
                                     label=labels.get(i.instance_id, ("", []))[0],
                                     alternative_labels=labels.get(i.instance_id, ("", []))[1])
                    for i in scene.instances])
-    g = scene.cgrs
-    resp.cgrs.contact_points_m.CopyFrom(to_ndarray(g.contact_points_m, "float32"))
-    resp.cgrs.approaches.CopyFrom(to_ndarray(g.approaches, "float32"))
-    resp.cgrs.baselines.CopyFrom(to_ndarray(g.baselines, "float32"))
-    resp.cgrs.widths_m.CopyFrom(to_ndarray(g.widths_m, "float32"))
-    resp.cgrs.contact_probabilities.CopyFrom(to_ndarray(g.probabilities, "float32"))
-    resp.cgrs.instance_ids.CopyFrom(to_ndarray(g.instance_ids, "int32"))
-    resp.cgrs.point_indices.CopyFrom(to_ndarray(g.point_indices, "int64"))
+    encode_cgrs(scene.cgrs, resp.cgrs)
     resp.timings.stage_ms.update(scene.stage_ms)
     resp.timings.total_ms = sum(scene.stage_ms.values())
     resp.empty_reason = scene.empty_reason
@@ -185,7 +190,8 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
                                       c.normals.astype(np.float64), c.colors,
                                       scene.instance_ids, scene.table_z_m)
             scene.stage_ms["categories"] = (time.perf_counter() - t0) * 1000
-        scene_id = self.cache.put(CachedScene(scene, readings)) if not scene.empty_reason else ""
+        scene_id = ("" if scene.empty_reason else
+                    self.cache.put(CachedScene(scene, readings, opts.cgr)))
         return encode_scene(scene, scene_id, instance_labels(readings))
 
     async def Perceive(self, request: pb.PerceiveRequest,
@@ -229,10 +235,16 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
                 raise InvalidArgumentError.single(name, "longer than 500 characters")
         scene = cached.scene
         c, g = scene.cloud, scene.cgrs
+
+        def own_cgrs(instance_id: int) -> SceneCgrs:
+            return sample_instance_cgrs(c.points_m, c.normals, scene.instance_ids, instance_id,
+                                        scene.table_normal, scene.table_z_m,
+                                        cached.cgr_options)
+
         try:
             result = ground(cached.readings, scene.instance_ids, g.instance_ids,
                             g.point_indices, request.object_phrase, request.part_phrase,
-                            self.embedder.encode, instance, c.points_m)
+                            self.embedder.encode, instance, c.points_m, own_cgrs)
         except LookupError as exc:
             if instance:
                 raise InvalidArgumentError.single("target.instance_id", str(exc)) from exc
@@ -240,7 +252,8 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
         rows = result.rows
         fields = ("contact_points_m", "approaches", "baselines", "widths_m", "probabilities",
                   "instance_ids", "point_indices")
-        on_part = SceneCgrs(**{f: getattr(g, f)[result.cgr_rows] for f in fields})
+        own = result.cgrs if result.cgrs is not None else g
+        on_part = SceneCgrs(**{f: getattr(own, f)[result.cgr_rows] for f in fields})
         functional = merge_cgrs([on_part, result.part_cgrs], len(on_part) + len(result.part_cgrs))
         resp = pb.GroundResponse(request_id=current_request_id(),
                                  instance_id=result.instance_id, confidence=result.confidence,
@@ -253,14 +266,9 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
         obj.label = result.category if result.category != "other" else ""
         if scene.descriptors.shape[1]:
             obj.descriptors.CopyFrom(to_ndarray(scene.descriptors[rows], "float32"))
-        a, f = resp.interface.cgrs, functional
-        a.contact_points_m.CopyFrom(to_ndarray(f.contact_points_m, "float32"))
-        a.approaches.CopyFrom(to_ndarray(f.approaches, "float32"))
-        a.baselines.CopyFrom(to_ndarray(f.baselines, "float32"))
-        a.widths_m.CopyFrom(to_ndarray(f.widths_m, "float32"))
-        a.contact_probabilities.CopyFrom(to_ndarray(f.probabilities, "float32"))
-        a.instance_ids.CopyFrom(to_ndarray(f.instance_ids, "int32"))
-        a.point_indices.CopyFrom(to_ndarray(f.point_indices, "int64"))
+        encode_cgrs(functional, resp.interface.cgrs)
+        if result.cgrs is not None:
+            encode_cgrs(result.cgrs, resp.object_cgrs)
         resp.part = result.part
         resp.note = result.note
         resp.timings.stage_ms["ground"] = (time.perf_counter() - t0) * 1000

@@ -28,9 +28,10 @@ def _cloud(n: int, inst: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Perception:
-    def __init__(self, alternatives: tuple[str, ...] = ()) -> None:
+    def __init__(self, alternatives: tuple[str, ...] = (), object_cgrs: int = 0) -> None:
         self.ground_requests: list[perception_pb2.GroundRequest] = []
         self.alternatives = list(alternatives)
+        self.object_cgrs = object_cgrs  # how many CGRs of its own grounding sends
 
     async def Perceive(self, request, **_):
         (p1, i1), (p2, i2) = _cloud(50, 1), _cloud(50, 2)
@@ -50,6 +51,10 @@ class _Perception:
         resp.interface.object.instance_id = 1
         c = resp.interface.cgrs
         c.contact_points_m.CopyFrom(to_ndarray(points[:3]))
+        if self.object_cgrs:
+            own = resp.object_cgrs
+            own.contact_points_m.CopyFrom(to_ndarray(points[:self.object_cgrs]))
+            own.widths_m.CopyFrom(to_ndarray(np.full(self.object_cgrs, 0.02, np.float32)))
         return resp
 
 
@@ -151,6 +156,13 @@ def test_nothing_on_the_part_plans_on_the_whole_object() -> None:
     assert list(whole.grasp_types) == ["Ring", "Tripod"]
     assert whole.object.instance_id == 1  # the grounded object, all of its scene CGRs
     assert "anywhere on the object" in response.target.steps[-1].answer
+
+
+def test_the_whole_object_plan_uses_the_instances_own_cgrs() -> None:
+    _, b = _plan(_Mapper(succeed_at=3), perception=_Perception(object_cgrs=7),
+                 instruction="grasp the mug to pour water")
+    whole = b.mapper.requests[2].interface
+    assert whole.cgrs.contact_points_m.shape[0] == 7 and whole.object.instance_id == 1
 
 
 def test_no_grasp_anywhere_says_why() -> None:

@@ -11,7 +11,13 @@ from adavlg.client import camera_view
 from adavlg.codecs import InvalidArgumentError
 from adavlg.v1 import types_pb2
 from services.perception.cache import SceneCache
-from services.perception.cgr import merge_cgrs, sample_antipodal_cgrs, sample_footprint_cgrs
+from services.perception.cgr import (
+    CgrOptions,
+    merge_cgrs,
+    sample_antipodal_cgrs,
+    sample_footprint_cgrs,
+    sample_instance_cgrs,
+)
 from services.perception.views import decode_view
 from tests.boxes import box_surface
 
@@ -46,6 +52,26 @@ def test_footprint_cgrs_pinch_a_flat_slab_across_its_narrow_side() -> None:
     assert np.allclose(cg.approaches, [0, 0, -1])
     merged = merge_cgrs([cg, cg], max_cgrs=5)
     assert len(merged) == 5 and np.all(np.diff(merged.probabilities) <= 0)
+
+
+def test_one_instance_gets_every_seed_of_its_own_sampling() -> None:
+    """Five boxes share the scene's seeds; sampled alone, one box gets them all, and its
+    neighbours only count against clearance."""
+    pts, nrm, ids = [], [], []
+    for k in range(5):
+        p, n = box_surface(np.array([0.05, 0.05, 0.08]), spacing_m=0.004)
+        pts.append(p + np.array([0.12 * k, 0.0, 0.0]))
+        nrm.append(n)
+        ids.append(np.full(len(p), k + 1, np.int32))
+    points, normals, instance_ids = np.concatenate(pts), np.concatenate(nrm), np.concatenate(ids)
+    opts = CgrOptions(max_seeds=400, max_cgrs=400)
+    scene = sample_antipodal_cgrs(points, normals, instance_ids, options=opts)
+    own = sample_instance_cgrs(points, normals, instance_ids, 3, None, 0.0, opts)
+    assert (own.instance_ids == 3).all() and (instance_ids[own.point_indices[
+        own.point_indices >= 0]] == 3).all()
+    assert len(own) > 2 * (scene.instance_ids == 3).sum()
+    centre = own.contact_points_m + 0.5 * own.widths_m[:, None] * own.baselines
+    assert np.abs(centre[:, 0] - 0.24).max() < 0.03  # pairs across box 3, not to a neighbour
 
 
 def test_scene_cache_is_bounded_and_expires() -> None:

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from services.embedding import default_embedder
+from services.perception.cgr import SceneCgrs
 from services.perception.grounding import (
     CATEGORIES,
     FEATURES,
@@ -81,6 +82,24 @@ def test_functional_cgrs_lie_on_the_part(embed) -> None:
     assert g.note == ""
     whole = ground(readings, ids, cgr_ids, cgr_idx, "red mug", "", embed)
     assert set(whole.cgr_rows.tolist()) == set(range(100))
+
+
+def test_the_chosen_instances_own_cgrs_replace_the_scenes(embed) -> None:
+    readings, ids, cgr_ids, cgr_idx = _scene()
+    asked = []
+
+    def own(instance_id: int) -> SceneCgrs:  # two CGRs per point of the blue mug's handle
+        asked.append(instance_id)
+        rows = np.repeat(np.arange(180, 200), 2)
+        z3 = np.zeros((len(rows), 3), np.float32)
+        return SceneCgrs(z3, z3, z3, np.full(len(rows), 0.02, np.float32),
+                         np.full(len(rows), 0.5, np.float32),
+                         np.full(len(rows), instance_id, np.int32), rows.astype(np.int64))
+
+    g = ground(readings, ids, cgr_ids, cgr_idx, "blue mug", "handle", embed, instance_cgrs=own)
+    assert asked == [2] and g.cgrs is not None and len(g.cgrs) == 40
+    assert sorted(g.cgr_rows.tolist()) == list(range(40))  # rows of its own set
+    assert ground(readings, ids, cgr_ids, cgr_idx, "blue mug", "handle", embed).cgrs is None
 
 
 def test_no_cgr_on_the_part_keeps_the_nearest_and_says_so(embed) -> None:
@@ -192,6 +211,6 @@ def test_instances_list_the_categories_they_may_also_be() -> None:
         return InstanceReading(inst, p, np.zeros((1, len(PARTS))), np.zeros(3))
 
     labels = instance_labels([reading(1, {"box": 0.6, "cup": 0.3, "other": 0.1}),
-                              reading(2, {"mug": 0.4, "other": 0.35, "cup": 0.2, "bowl": 0.05}),
-                              reading(3, {"other": 0.9, "can": 0.1})])
+                              reading(2, {"mug": 0.4, "other": 0.35, "cup": 0.22, "bowl": 0.03}),
+                              reading(3, {"other": 0.96, "can": 0.04})])
     assert labels == {1: ("box", ["cup"]), 2: ("", ["mug", "cup"]), 3: ("", [])}

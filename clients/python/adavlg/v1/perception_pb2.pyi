@@ -90,7 +90,7 @@ class GroundRequest(_message.Message):
     def __init__(self, scene_id: _Optional[str] = ..., object_phrase: _Optional[str] = ..., part_phrase: _Optional[str] = ..., target: _Optional[_Union[_types_pb2.TargetSelector, _Mapping]] = ...) -> None: ...
 
 class GroundResponse(_message.Message):
-    __slots__ = ("request_id", "instance_id", "confidence", "interface", "part_probabilities", "timings", "part", "note")
+    __slots__ = ("request_id", "instance_id", "confidence", "interface", "part_probabilities", "timings", "part", "note", "object_cgrs")
     REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
     INSTANCE_ID_FIELD_NUMBER: _ClassVar[int]
     CONFIDENCE_FIELD_NUMBER: _ClassVar[int]
@@ -99,6 +99,7 @@ class GroundResponse(_message.Message):
     TIMINGS_FIELD_NUMBER: _ClassVar[int]
     PART_FIELD_NUMBER: _ClassVar[int]
     NOTE_FIELD_NUMBER: _ClassVar[int]
+    OBJECT_CGRS_FIELD_NUMBER: _ClassVar[int]
     request_id: str
     instance_id: int
     confidence: float
@@ -107,4 +108,5 @@ class GroundResponse(_message.Message):
     timings: _types_pb2.Timings
     part: str
     note: str
-    def __init__(self, request_id: _Optional[str] = ..., instance_id: _Optional[int] = ..., confidence: _Optional[float] = ..., interface: _Optional[_Union[_types_pb2.GraspInterface, _Mapping]] = ..., part_probabilities: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ..., part: _Optional[str] = ..., note: _Optional[str] = ...) -> None: ...
+    object_cgrs: _types_pb2.ContactGraspArray
+    def __init__(self, request_id: _Optional[str] = ..., instance_id: _Optional[int] = ..., confidence: _Optional[float] = ..., interface: _Optional[_Union[_types_pb2.GraspInterface, _Mapping]] = ..., part_probabilities: _Optional[_Union[_types_pb2.NdArray, _Mapping]] = ..., timings: _Optional[_Union[_types_pb2.Timings, _Mapping]] = ..., part: _Optional[str] = ..., note: _Optional[str] = ..., object_cgrs: _Optional[_Union[_types_pb2.ContactGraspArray, _Mapping]] = ...) -> None: ...
