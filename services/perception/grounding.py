@@ -269,10 +269,13 @@ def phrase_categories(phrase: str, embed: Embed) -> np.ndarray | None:
     return _softmax(sims, PHRASE_TEMPERATURE)
 
 
+WHOLE_OBJECT_PHRASES = frozenset(["whole", "the whole object", "all", "any"])
+
+
 def phrase_part(phrase: str, embed: Embed) -> str:
     """The PARTS name a part phrase means ("" = the whole object or an unknown part)."""
     text = phrase.strip().lower()
-    if not text or text in ("whole", "the whole object", "all", "any"):
+    if not text or text in WHOLE_OBJECT_PHRASES:
         return ""
     words = text.split()
     for w in words:
@@ -402,7 +405,7 @@ def ground(readings: list[InstanceReading], instance_ids: np.ndarray,
         u_fun = reading.part_probabilities[:, PARTS.index(part)]
     else:
         u_fun = np.ones(len(rows))
-        if part_phrase.strip():
+        if part_phrase.strip() and part_phrase.strip().lower() not in WHOLE_OBJECT_PHRASES:
             notes.append(f"part '{part_phrase}' is not one the grounding model knows; the whole "
                          "object was used")
     own = instance_cgrs(int(reading.instance_id)) if instance_cgrs is not None else None

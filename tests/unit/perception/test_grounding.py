@@ -82,6 +82,8 @@ def test_functional_cgrs_lie_on_the_part(embed) -> None:
     assert g.note == ""
     whole = ground(readings, ids, cgr_ids, cgr_idx, "red mug", "", embed)
     assert set(whole.cgr_rows.tolist()) == set(range(100))
+    said_whole = ground(readings, ids, cgr_ids, cgr_idx, "red mug", "whole", embed)
+    assert set(said_whole.cgr_rows.tolist()) == set(range(100)) and said_whole.note == ""
 
 
 def test_the_chosen_instances_own_cgrs_replace_the_scenes(embed) -> None:
