@@ -22,9 +22,13 @@ from services.gateway.history import SceneSnapshot
 from services.runtime.config import ConfigError, env_float, env_int, env_str
 from services.runtime.errors import (
     InvalidArgumentError,
+    ServiceError,
     violations_from_rpc_error,
 )
 from services.runtime.interceptors import REQUEST_ID_KEY, current_request_id
+from services.runtime.logs import get_logger
+
+_log = get_logger("adavlg.gateway")
 
 MAX_INSTRUCTION_CHARS = 2_000
 STABLE_BETA = 0.5  # the scorer's threshold: a grasp above it is predicted to hold
@@ -56,6 +60,15 @@ class Deadline:
 
     def remaining(self, floor_s: float = 0.05) -> float:
         return max(self._end - time.monotonic(), floor_s)
+
+
+def internal_interface_error(exc: grpc.aio.AioRpcError) -> bool:
+    """An INVALID_ARGUMENT whose every violation names the grasp interface (which the gateway
+    built), none the client's own fields (constraints, hand)."""
+    if exc.code() != grpc.StatusCode.INVALID_ARGUMENT:
+        return False
+    fields = [v.field for v in violations_from_rpc_error(exc)]
+    return bool(fields) and all(f.startswith("interface.") for f in fields)
 
 
 class GraspPlanner:
@@ -245,11 +258,22 @@ class GraspPlanner:
         tried: dict[str, float] = {}
         lacked: list[str] = []
         best_unstable: tuple[float, tuple] | None = None
-        chosen = None
+        chosen = plan = refused = None
         for k, (iface, grasp_types, plan_how) in enumerate(attempts):
             iface.grasp_types[:] = grasp_types
-            response, stats = await self._base_policy(request, iface, scene.points_m,
-                                                      scene.table_z_m, deadline, objects)
+            try:
+                response, stats = await self._base_policy(request, iface, scene.points_m,
+                                                          scene.table_z_m, deadline, objects)
+            except grpc.aio.AioRpcError as exc:
+                if not internal_interface_error(exc):
+                    raise  # e.g. the client's constraints: theirs to fix
+                # The interface is the gateway's own (grounding's CGRs): a defect here, not
+                # the client's input. Logged; the next attempt may still plan.
+                _log.error("functional attempt refused", attempt=k + 1, details=exc.details(),
+                           request_id=current_request_id())
+                refused = exc
+                lacked.append(f"refused by the mapper ({exc.details()})")
+                continue
             plan = (k, response, stats, iface, plan_how)
             scored = response.ranking in (types_pb2.RANKING_SCORER,
                                           types_pb2.RANKING_SCORER_TYPE_PRIOR)
@@ -263,7 +287,12 @@ class GraspPlanner:
                           if response.grasps else "no executable grasp")
             for name, ms in response.timings.stage_ms.items():
                 tried[f"{name}.attempt_{k + 1}"] = ms
-        k, response, stats, iface, how = chosen or (best_unstable[1] if best_unstable else plan)
+        final = chosen or (best_unstable[1] if best_unstable else plan)
+        if final is None:
+            assert refused is not None
+            raise ServiceError(f"every functional plan's interface was refused by the mapper; "
+                                f"the last: {refused.details()}") from refused
+        k, response, stats, iface, how = final
         response.timings.stage_ms.update(
             {n: ms for n, ms in tried.items() if not n.endswith(f".attempt_{k + 1}")})
         fallback = ""

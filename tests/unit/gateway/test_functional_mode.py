@@ -13,6 +13,7 @@ import pytest
 from adavlg.codecs import InvalidArgumentError, to_ndarray
 from adavlg.v1 import grasp_pb2, mapper_pb2, perception_pb2, reasoner_pb2, scorer_pb2, types_pb2
 from services.gateway.orchestrator import GraspPlanner
+from services.runtime.errors import ServiceError, to_rpc_status
 
 
 class _Unimplemented(grpc.aio.AioRpcError):
@@ -69,6 +70,30 @@ class _Reasoner:
             confidence=0.9, steps=[reasoner_pb2.ReasoningStep(name=n, answer="x")
                                    for n in ("task_intent", "target_object", "functional_part",
                                              "grasp_requirements", "grasp_types")])
+
+
+def _refusal(field: str) -> grpc.aio.AioRpcError:
+    """The mapper's INVALID_ARGUMENT, field violation and all, as the gateway receives it."""
+    status = to_rpc_status(InvalidArgumentError.single(field, "lies 3 cm off the object"))
+    return grpc.aio.AioRpcError(status.code, grpc.aio.Metadata(),
+                                grpc.aio.Metadata(*status.trailing_metadata), status.details)
+
+
+class _RefusingMapper:
+    """Refuses its first ``refusals`` calls naming ``field``, then maps like ``_Mapper``."""
+
+    def __init__(self, field: str, refusals: int = 1) -> None:
+        self.field, self.refusals = field, refusals
+        self.inner = _Mapper()
+
+    async def GetHand(self, request, **_):
+        return mapper_pb2.GetHandResponse()
+
+    async def Map(self, request, **_):
+        if self.refusals:
+            self.refusals -= 1
+            raise _refusal(self.field)
+        return await self.inner.Map(request)
 
 
 class _Mapper:
@@ -216,3 +241,24 @@ def test_labels_an_instance_may_also_have_are_object_candidates() -> None:
     _, b = _plan(_Mapper(), perception=_Perception(alternatives=("cup", "bowl")),
                  instruction="pick up the cup")
     assert list(b.reasoner.requests[0].object_candidates) == ["bowl", "cup", "mug"]
+
+
+def test_a_refused_internal_interface_gives_way_to_the_next_attempt() -> None:
+    response, _ = _plan(_RefusingMapper("interface.cgrs[3].contact_point_m"),
+                        instruction="grasp the mug to pour water")
+    assert len(response.grasps) == 1
+    assert "refused by the mapper" in response.target.steps[-1].answer
+
+
+def test_every_attempt_refused_is_an_internal_error_not_the_clients() -> None:
+    with pytest.raises(ServiceError) as err:
+        _plan(_RefusingMapper("interface.cgrs[3].contact_point_m", refusals=9),
+              instruction="grasp the mug to pour water")
+    assert err.value.code == grpc.StatusCode.INTERNAL and "refused" in str(err.value)
+
+
+def test_a_refusal_of_the_clients_constraints_stays_theirs() -> None:
+    with pytest.raises(grpc.aio.AioRpcError) as err:
+        _plan(_RefusingMapper("constraints.allowed_grasp_types[0]"),
+              instruction="grasp the mug to pour water")
+    assert err.value.code() == grpc.StatusCode.INVALID_ARGUMENT
