@@ -148,8 +148,19 @@ class GraspPlanner:
         targets = compose.select_instances(request, scene, points, ids)
         iface = compose.slice_interface(scene, points, normals, ids, targets)
         objects = compose.instance_objects(points, normals, ids, targets)
+        grounding_ms = None
+        if request.HasField("target") and len(targets) == 1:
+            # The client chose the object: its own, denser CGRs (a scene's seeds are shared
+            # by all its objects).
+            t0 = time.perf_counter()
+            own = await self._instance_cgrs(scene.scene_id, targets[0], deadline)
+            grounding_ms = (time.perf_counter() - t0) * 1000
+            if own is not None:
+                iface.cgrs.CopyFrom(own)
         response, stats = await self._base_policy(request, iface, scene.points_m,
                                                   scene.table_z_m, deadline, objects)
+        if grounding_ms is not None:
+            response.timings.stage_ms["grounding"] = grounding_ms
         response.scene_id = scene.scene_id
         if len(targets) == 1:
             response.target.instance_id = targets[0]
@@ -161,6 +172,21 @@ class GraspPlanner:
             response.timings.stage_ms[f"perception.{name}"] = ms
         return response, compose.perceived_snapshot(
             scene, compose.highlighted_instances(targets, response.grasps))
+
+    async def _instance_cgrs(self, scene_id: str, instance_id: int, deadline: Deadline,
+                             ) -> types_pb2.ContactGraspArray | None:
+        """CGRs sampled on one instance alone (perception's Ground); None when perception
+        runs without grounding (its scene CGRs then serve)."""
+        request = perception_pb2.GroundRequest(scene_id=scene_id)
+        request.target.instance_id = instance_id
+        try:
+            grounded = await self.backends.perception.Ground(
+                request, timeout=deadline.remaining(), metadata=self.metadata())
+        except grpc.aio.AioRpcError as exc:
+            if exc.code() != grpc.StatusCode.UNIMPLEMENTED:
+                raise
+            return None
+        return grounded.object_cgrs if is_set(grounded.object_cgrs.widths_m) else None
 
     async def _perceive(self, request: grasp_pb2.PlanGraspRequest, deadline: Deadline,
                         ) -> tuple[perception_pb2.PerceiveResponse, float]:

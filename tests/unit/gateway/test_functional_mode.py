@@ -1,5 +1,6 @@
-"""Mode functional in the gateway: perception -> reasoner -> grounding -> base policy, with
-backends that record what they were asked (the composition, not the models, is under test)."""
+"""Mode functional in the gateway: perception -> reasoner -> grounding -> base policy, and
+mode cluttered on a chosen object (grounding's CGRs of it), with backends that record what
+they were asked (the composition, not the models, is under test)."""
 
 from __future__ import annotations
 
@@ -130,11 +131,12 @@ class _Scorer:
 
 
 def _plan(mapper: _Mapper, scorer: _Scorer | None = None, perception: _Perception | None = None,
+          mode: int = grasp_pb2.GRASP_MODE_FUNCTIONAL,
           **fields) -> tuple[grasp_pb2.PlanGraspResponse, SimpleNamespace]:
     backends = SimpleNamespace(perception=perception or _Perception(), reasoner=_Reasoner(),
                                mapper=mapper, scorer=scorer or _Scorer())
     planner = GraspPlanner(backends)  # type: ignore[arg-type]
-    request = grasp_pb2.PlanGraspRequest(hand="allegro", mode=grasp_pb2.GRASP_MODE_FUNCTIONAL,
+    request = grasp_pb2.PlanGraspRequest(hand="allegro", mode=mode,
                                          views=[types_pb2.CameraView()], **fields)
     return asyncio.run(planner.plan(request)), backends
 
@@ -262,3 +264,27 @@ def test_a_refusal_of_the_clients_constraints_stays_theirs() -> None:
         _plan(_RefusingMapper("constraints.allowed_grasp_types[0]"),
               instruction="grasp the mug to pour water")
     assert err.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+
+
+class _NoGrounding(_Perception):
+    async def Ground(self, request, **_):
+        self.ground_requests.append(request)
+        raise _Unimplemented()
+
+
+@pytest.mark.parametrize(("perception", "cgrs"), [(_Perception(object_cgrs=7), 7),
+                                                  (_NoGrounding(), 0)])
+def test_a_chosen_object_in_clutter_is_planned_on_its_own_cgrs(perception, cgrs) -> None:
+    response, b = _plan(_Mapper(), perception=perception, mode=grasp_pb2.GRASP_MODE_CLUTTERED,
+                        target=types_pb2.TargetSelector(instance_id=1))
+    ground = b.perception.ground_requests[0]
+    assert ground.target.instance_id == 1 and not ground.object_phrase
+    sent = b.mapper.requests[0].interface.cgrs
+    assert (sent.contact_points_m.shape[0] if sent.contact_points_m.shape else 0) == cgrs
+    assert len(response.grasps) == 1 and "grounding" in response.timings.stage_ms
+
+
+def test_clutter_without_a_chosen_object_asks_no_grounding() -> None:
+    _, b = _plan(_Mapper(), perception=_Perception(object_cgrs=7),
+                 mode=grasp_pb2.GRASP_MODE_CLUTTERED)
+    assert b.perception.ground_requests == []
