@@ -10,7 +10,7 @@ signature (a learned CGR network) can replace ``sample_antipodal_cgrs``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -49,6 +49,10 @@ class SceneCgrs:
 
     def __len__(self) -> int:
         return len(self.widths_m)
+
+    def take(self, rows: np.ndarray) -> SceneCgrs:
+        """The CGRs at ``rows`` (indices or a boolean mask), every field alike."""
+        return SceneCgrs(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
 
 
 def _opposing_points(points: np.ndarray, normals: np.ndarray, inst: np.ndarray,
@@ -224,8 +228,6 @@ def merge_cgrs(parts: list[SceneCgrs], max_cgrs: int) -> SceneCgrs:
     keep = [p for p in parts if len(p)]
     if not keep:
         return SceneCgrs.empty()
-    fields = ("contact_points_m", "approaches", "baselines", "widths_m", "probabilities",
-              "instance_ids", "point_indices")
-    cat = {f: np.concatenate([getattr(p, f) for p in keep]) for f in fields}
-    order = np.argsort(-cat["probabilities"], kind="stable")[:max_cgrs]
-    return SceneCgrs(**{f: v[order] for f, v in cat.items()})
+    cat = SceneCgrs(**{f.name: np.concatenate([getattr(p, f.name) for p in keep])
+                       for f in fields(SceneCgrs)})
+    return cat.take(np.argsort(-cat.probabilities, kind="stable")[:max_cgrs])

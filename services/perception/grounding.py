@@ -356,13 +356,11 @@ def sample_part_cgrs(points_m: np.ndarray, part_rows: np.ndarray, instance_rows:
     gap_m, nearest = cKDTree(pts).query(contact)
     centred = 1 - np.abs(np.arange(nb) - (nb - 1) / 2)[b_idx] / max(nb / 2, 1)
     prob = (PART_CGR_PROBABILITY * (0.5 + 0.5 * centred))[:, None] * np.cos(tilts / 2)[None]
-    keep = gap_m <= PART_CONTACT_MAX_M
-    return SceneCgrs(contact[keep].astype(np.float32), approach[keep].astype(np.float32),
-                     np.repeat(baseline, reps, axis=0)[keep].astype(np.float32),
-                     np.repeat(w, reps)[keep].astype(np.float32),
-                     prob.ravel()[keep].astype(np.float32),
-                     np.full(int(keep.sum()), instance_id, np.int32),
-                     part_rows[nearest[keep]].astype(np.int64))
+    return SceneCgrs(contact.astype(np.float32), approach.astype(np.float32),
+                     np.repeat(baseline, reps, axis=0).astype(np.float32),
+                     np.repeat(w, reps).astype(np.float32), prob.ravel().astype(np.float32),
+                     np.full(len(contact), instance_id, np.int32),
+                     part_rows[nearest].astype(np.int64)).take(gap_m <= PART_CONTACT_MAX_M)
 
 
 def ground(readings: list[InstanceReading], instance_ids: np.ndarray,

@@ -250,10 +250,7 @@ class PerceptionServicer(pb_grpc.PerceptionServiceServicer):
                 raise InvalidArgumentError.single("target.instance_id", str(exc)) from exc
             raise NotFoundError(str(exc)) from exc
         rows = result.rows
-        fields = ("contact_points_m", "approaches", "baselines", "widths_m", "probabilities",
-                  "instance_ids", "point_indices")
-        own = result.cgrs if result.cgrs is not None else g
-        on_part = SceneCgrs(**{f: getattr(own, f)[result.cgr_rows] for f in fields})
+        on_part = (result.cgrs if result.cgrs is not None else g).take(result.cgr_rows)
         functional = merge_cgrs([on_part, result.part_cgrs], len(on_part) + len(result.part_cgrs))
         resp = pb.GroundResponse(request_id=current_request_id(),
                                  instance_id=result.instance_id, confidence=result.confidence,
