@@ -96,6 +96,25 @@ def stems(text: str) -> list[str]:
     return [stem(w) for w in words(text)]
 
 
+# Object names that are also a modal verb, and who a modal's subject can be: "can you hand me
+# the mug" names no can.
+_MODAL_NAMES = frozenset(["can"])
+_SUBJECTS = frozenset(["i", "you", "we", "he", "she", "they", "someone", "somebody", "anyone",
+                       "anybody", "u"])
+_MODAL = "<modal>"
+
+
+def object_tokens(instruction: str) -> list[str]:
+    """`stems` of ``instruction`` with each modal use of an object name ("can" first in the
+    sentence, or beside a subject pronoun: "can you", "you can") replaced by a token no name
+    matches; positions are kept."""
+    words_ = stems(instruction)
+    n = len(words_)
+    return [_MODAL if t in _MODAL_NAMES and (
+        k == 0 or (k + 1 < n and words_[k + 1] in _SUBJECTS)
+        or (k > 0 and words_[k - 1] in _SUBJECTS)) else t for k, t in enumerate(words_)]
+
+
 def _contains(hay: list[str], needle: list[str]) -> int:
     """Index of the first run of ``needle`` in ``hay``, or -1."""
     n = len(needle)
@@ -142,7 +161,7 @@ def _task_intent(instruction: str, ex: _Examples, store: KnowledgeStore,
     """Tasks whose words the instruction contains, ranked: not a word of an object's name
     ("hand me the hammer" is a handover, not hammering), not generic, longest phrase, then the
     vote of the most similar examples. With no task named, that vote alone decides."""
-    tokens = stems(instruction)
+    tokens = object_tokens(instruction)
     vocab = task_vocabulary()
     sims = ex.text_vectors @ instruction_vec
     top = np.argsort(-sims, kind="stable")[:VOTE_TOP_K]
@@ -210,7 +229,7 @@ def _target_object(instruction: str, task: str, candidates: Sequence[str], ex: _
     """A candidate the instruction names (the first named: the verb's object comes before
     places and tools, "pour the milk from the mug into the pan"); else the candidate most like
     the objects of the examples most like the instruction and of the inferred task."""
-    tokens = stems(instruction)
+    tokens = object_tokens(instruction)
     # Known object names in the instruction, by the same rule; a part name ("lid") only when
     # nothing else is named, longer names first at the same place ("kitchen knife").
     named = [(o, at) for o in sorted({e.object for e in ex.entries})
@@ -301,7 +320,7 @@ def infer_retrieval(instruction: str, store: KnowledgeStore, hand: HandTypes | N
     if not ex.entries:
         raise ValueError("the knowledge store holds no grasp examples")
     parts = frozenset(stem(e.functional_part) for e in ex.entries)
-    tokens = stems(instruction)
+    tokens = object_tokens(instruction)
     object_span = frozenset(  # token positions where an object is named
         k for o in {*object_candidates, *(e.object for e in ex.entries)}
         if (at := _contains(tokens, stems(o))) >= 0 for k in range(at, at + len(stems(o))))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.reasoner.core import STEP_NAMES, HandTypes, infer_retrieval
+from services.reasoner.core import STEP_NAMES, HandTypes, infer_retrieval, object_tokens
 from services.reasoner.store import KnowledgeStore
 
 
@@ -26,6 +26,17 @@ def test_the_purpose_beats_a_generic_pick_up(minilm_store: KnowledgeStore) -> No
     r = infer_retrieval("pick up the knife and cut the bread", minilm_store)
     assert r.task == "cut"
     assert r.functional_part == "handle"
+
+
+def test_modal_can_names_no_can(minilm_store: KnowledgeStore) -> None:
+    cands = ["can", "mug", "bottle"]
+    for text, target in [("can you hand me the mug", "mug"), ("you can take the bottle", "bottle"),
+                         ("Can I have the mug, please?", "mug"),
+                         ("could you pick up the can", "can"), ("drink from the can", "can")]:
+        assert infer_retrieval(text, minilm_store, object_candidates=cands).target_object == (
+            target), text
+    assert object_tokens("can you hand me the can")[1:] == ["you", "hand", "me", "the", "can"]
+    assert object_tokens("can you hand me the can")[0] != "can"
 
 
 def test_candidates_first_named_or_the_tool_is_the_target(minilm_store: KnowledgeStore) -> None:
