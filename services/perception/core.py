@@ -32,8 +32,9 @@ class PerceptionOptions:
     workspace: tuple[np.ndarray, np.ndarray] = DEFAULT_WORKSPACE_M
     compute_descriptors: bool = True
     cgr: CgrOptions = field(default_factory=CgrOptions)
-    # instances.SEGMENTATIONS: "euclidean" (8 mm connected components) or "crease" (also cuts
-    # concave creases between touching objects; docs/results/segmentation.md)
+    # instances.SEGMENTATIONS: "euclidean" (8 mm connected components), "crease" (also cuts
+    # concave creases between touching objects) or "crease_colour" (also colour steps between
+    # surfaces: a knife lying in a pan); docs/results/segmentation.md
     segmentation: str = DEFAULT_SEGMENTATION
 
 
@@ -99,7 +100,7 @@ def perceive(views: list[RgbdView], backbone: Backbone | None,
                      empty_reason="no valid depth inside the workspace")
     pts = cloud.points_m.astype(np.float64)
     ids = segment_instances(pts, is_table, plane, normals=cloud.normals,
-                            method=opts.segmentation)
+                            method=opts.segmentation, colors=cloud.colors)
     if any(v.instance_mask is not None for v in views):
         ids = lift_masks(pts, views)  # client masks (e.g. SAM) replace clustering
     lap("instances")

@@ -74,10 +74,23 @@ def _ranked_ids(labels: np.ndarray, min_points: int) -> np.ndarray:
     return ids
 
 
+def colour_distance(rgb_a: np.ndarray, rgb_b: np.ndarray) -> np.ndarray:
+    """Per row, how differently two uint8 RGB colours read: the distance of their
+    chromaticities (r, g, b over their sum) plus a tenth of |log| of their brightness ratio,
+    so the shading across one surface counts little and a change of paint a lot."""
+    a = np.asarray(rgb_a, np.float64)
+    b = np.asarray(rgb_b, np.float64)
+    sa, sb = a.sum(axis=1) + 3.0, b.sum(axis=1) + 3.0  # +1 per channel: black stays finite
+    return (np.linalg.norm(a / sa[:, None] - b / sb[:, None], axis=1)
+            + 0.1 * np.abs(np.log(sa / sb)))
+
+
 def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0.005,
                     max_concave_angle_deg: float = 15.0, bridge_radius_m: float = 0.008,
                     min_segment_points: int = 300, merge_rounds: int = 3,
-                    min_points: int = 30) -> np.ndarray:
+                    min_points: int = 30, colors: np.ndarray | None = None,
+                    max_colour_distance: float = 0.08, colour_step_m: float = 0.001,
+                    ) -> np.ndarray:
     """Region growing that cuts concave creases, where touching objects meet; ids 1..K by
     size, 0 = too small.
 
@@ -87,7 +100,13 @@ def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0
     ``min_segment_points`` (pieces of one object that noisy normals cut off) then join the
     neighbour they share most ``bridge_radius_m`` edges with. Normals must point out of the
     surfaces (toward the cameras, as fused). Measured on training-split scenes:
-    docs/results/segmentation.md."""
+    docs/results/segmentation.md.
+
+    With ``colors`` (uint8 [N, 3]), a pair of a different colour (`colour_distance` above
+    ``max_colour_distance``) is also cut where it is not on one continuous surface: one point
+    lies more than ``colour_step_m`` off the other's tangent plane. That separates a thin
+    object lying on another (a knife in a pan: parallel normals, 2 mm apart), while a tool's
+    differently painted head and handle, one surface across the seam, stay joined."""
     n = len(points)
     if n == 0:
         return np.zeros(0, np.int32)
@@ -97,6 +116,11 @@ def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0
     smooth = np.sum(normals[i] * normals[j], axis=1) > np.cos(np.radians(max_concave_angle_deg))
     convex = np.sum((normals[i] - normals[j]) * dp, axis=1) > 0
     joined = (np.einsum("ij,ij->i", dp, dp) <= radius_m**2) & (smooth | convex)
+    if colors is not None:
+        off_plane = np.maximum(np.abs(np.sum(normals[i] * dp, axis=1)),
+                               np.abs(np.sum(normals[j] * dp, axis=1)))
+        joined &= ~((off_plane > colour_step_m)
+                    & (colour_distance(colors[i], colors[j]) > max_colour_distance))
     _, labels = connected_components(
         coo_matrix((np.ones(int(joined.sum())), (i[joined], j[joined])), shape=(n, n)),
         directed=False)
@@ -124,7 +148,7 @@ def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0
     return _ranked_ids(labels, min_points)
 
 
-SEGMENTATIONS = ("euclidean", "crease")
+SEGMENTATIONS = ("euclidean", "crease", "crease_colour")
 # Served since validation clutter chose it (docs/results/segmentation.md: 205 and 203 of 240
 # trials against 200 and 201 with Euclidean clustering).
 DEFAULT_SEGMENTATION = "crease"
@@ -139,20 +163,25 @@ def check_segmentation(method: str) -> None:
 def segment_instances(points: np.ndarray, is_table: np.ndarray, plane: Plane | None,
                       table_clearance_m: float = 0.006, radius_m: float = 0.008,
                       min_points: int = 30, normals: np.ndarray | None = None,
-                      method: str = "euclidean") -> np.ndarray:
+                      method: str = "euclidean", colors: np.ndarray | None = None,
+                      ) -> np.ndarray:
     """Instance id per point (0 = table/background): clusters of what stands on the table,
-    by ``method``: "euclidean" (``radius_m`` connected components) or "crease"
-    (`crease_clusters`, needs ``normals``)."""
+    by ``method``: "euclidean" (``radius_m`` connected components), "crease"
+    (`crease_clusters`, needs ``normals``) or "crease_colour" (also cuts colour steps between
+    surfaces, needs ``colors`` too)."""
     check_segmentation(method)
     above = ~is_table
     if plane is not None:
         above &= plane.height(points) > table_clearance_m
     ids = np.zeros(len(points), np.int32)
-    if method == "crease":
+    if method in ("crease", "crease_colour"):
         if normals is None:
-            raise ValueError("crease segmentation needs the point normals")
-        ids[above] = crease_clusters(points[above], np.asarray(normals, np.float64)[above],
-                                     min_points=min_points)
+            raise ValueError(f"{method} segmentation needs the point normals")
+        if method == "crease_colour" and colors is None:
+            raise ValueError("crease_colour segmentation needs the point colours")
+        ids[above] = crease_clusters(
+            points[above], np.asarray(normals, np.float64)[above], min_points=min_points,
+            colors=np.asarray(colors)[above] if method == "crease_colour" else None)
     else:
         ids[above] = euclidean_clusters(points[above], radius_m, min_points)
     return ids

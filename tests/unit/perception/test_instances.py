@@ -95,6 +95,46 @@ def test_a_small_piece_cut_off_at_a_crease_rejoins_its_neighbour() -> None:
     assert len(np.unique(crease_clusters(pts, nrm, min_segment_points=0, min_points=1))) == 2
 
 
+def plate_on_slab() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A 10 x 4 cm plate 2 mm thick (a knife blade) lying on a 15 x 15 cm slab's top, seen
+    from above: points, normals, colours (grey slab, red plate) and the owner (1 = plate)."""
+    g = np.arange(0.0, 0.15 + 1e-9, SPACING_M)
+    xx, yy = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
+    slab = np.column_stack([xx, yy, np.zeros_like(xx)])
+    lo, hi = np.array([0.03, 0.05]), np.array([0.13, 0.09])
+    hidden = np.all((slab[:, :2] >= lo) & (slab[:, :2] <= hi), axis=1)  # under the plate
+    slab = slab[~hidden]
+    gx, gy = np.arange(lo[0], hi[0] + 1e-9, SPACING_M), np.arange(lo[1], hi[1] + 1e-9, SPACING_M)
+    px, py = (a.ravel() for a in np.meshgrid(gx, gy, indexing="ij"))
+    plate = np.column_stack([px, py, np.full_like(px, 0.002)])
+    pts = np.concatenate([slab, plate])
+    nrm = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    owner = np.r_[np.zeros(len(slab), int), np.ones(len(plate), int)]
+    colours = np.where(owner[:, None] == 1, [200, 40, 30], [120, 120, 120]).astype(np.uint8)
+    return pts, nrm, colours, owner
+
+
+def test_a_differently_coloured_thin_object_lying_on_another_is_cut_off() -> None:
+    pts, nrm, colours, owner = plate_on_slab()
+    assert (owner == 1).sum() >= 300  # not a fragment that rejoins its neighbour
+    assert len(np.unique(crease_clusters(pts, nrm))) == 1  # parallel normals 2 mm apart join
+    ids = crease_clusters(pts, nrm, colors=colours)
+    assert len(np.unique(ids)) == 2
+    for o in (0, 1):
+        assert len(np.unique(ids[owner == o])) == 1
+    # the same plate painted like the slab: nothing tells them apart
+    same = np.full_like(colours, 120)
+    assert len(np.unique(crease_clusters(pts, nrm, colors=same))) == 1
+
+
+def test_a_colour_seam_on_one_surface_does_not_split_an_object() -> None:
+    # A box painted half red, half blue (a tool's head and handle): the seam runs across
+    # continuous faces, so no pair there is off the other's tangent plane.
+    box, box_n = box_surface(np.zeros(3), np.array([0.12, 0.04, 0.03]))
+    colours = np.where(box[:, :1] < 0.06, [200, 30, 30], [30, 30, 200]).astype(np.uint8)
+    assert len(np.unique(crease_clusters(box, box_n, colors=colours))) == 1
+
+
 def test_segment_instances_refuses_unknown_methods_and_missing_normals() -> None:
     pts, nrm, _ = two_touching_boxes()
     table = np.zeros(len(pts), bool)
@@ -104,6 +144,8 @@ def test_segment_instances_refuses_unknown_methods_and_missing_normals() -> None
         segment_instances(pts, table, None, method="crease")
     assert len(np.unique(segment_instances(pts, table, None, normals=nrm,
                                            method="crease"))) == 2
+    with pytest.raises(ValueError, match="needs the point colours"):
+        segment_instances(pts, table, None, normals=nrm, method="crease_colour")
 
 
 def test_the_served_segmentation_is_checked_at_start(monkeypatch: pytest.MonkeyPatch) -> None:
