@@ -149,9 +149,11 @@ def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0
 
 
 SEGMENTATIONS = ("euclidean", "crease", "crease_colour")
-# Served since validation clutter chose it (docs/results/segmentation.md: 205 and 203 of 240
-# trials against 200 and 201 with Euclidean clustering).
-DEFAULT_SEGMENTATION = "crease"
+# Served since validation chose it by a pre-registered rule (docs/results/segmentation.md):
+# "crease" over Euclidean clustering in clutter (205 and 203 of 240 trials against 200 and
+# 201), then "crease_colour" over "crease" in the language bench (96 of 192 against 88) with
+# clutter unchanged (97 of 120; the same 3 trials fail with "crease" at this code).
+DEFAULT_SEGMENTATION = "crease_colour"
 
 
 def check_segmentation(method: str) -> None:
