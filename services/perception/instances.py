@@ -106,7 +106,8 @@ def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0
     ``max_colour_distance``) is also cut where it is not on one continuous surface: one point
     lies more than ``colour_step_m`` off the other's tangent plane. That separates a thin
     object lying on another (a knife in a pan: parallel normals, 2 mm apart), while a tool's
-    differently painted head and handle, one surface across the seam, stay joined."""
+    differently painted head and handle, one surface across the seam, stay joined. Parts that
+    meet at a step are cut too (a thin blade entering a thicker handle of another colour)."""
     n = len(points)
     if n == 0:
         return np.zeros(0, np.int32)
