@@ -118,10 +118,12 @@ def crease_clusters(points: np.ndarray, normals: np.ndarray, radius_m: float = 0
     convex = np.sum((normals[i] - normals[j]) * dp, axis=1) > 0
     joined = (np.einsum("ij,ij->i", dp, dp) <= radius_m**2) & (smooth | convex)
     if colors is not None:
-        off_plane = np.maximum(np.abs(np.sum(normals[i] * dp, axis=1)),
-                               np.abs(np.sum(normals[j] * dp, axis=1)))
-        joined &= ~((off_plane > colour_step_m)
-                    & (colour_distance(colors[i], colors[j]) > max_colour_distance))
+        k = np.flatnonzero(joined)  # only pairs still joined can be cut
+        ik, jk, dk = i[k], j[k], dp[k]
+        off_plane = np.maximum(np.abs(np.sum(normals[ik] * dk, axis=1)),
+                               np.abs(np.sum(normals[jk] * dk, axis=1)))
+        joined[k] = ~((off_plane > colour_step_m)
+                      & (colour_distance(colors[ik], colors[jk]) > max_colour_distance))
     _, labels = connected_components(
         coo_matrix((np.ones(int(joined.sum())), (i[joined], j[joined])), shape=(n, n)),
         directed=False)
